@@ -1,0 +1,27 @@
+//! inertiad: online estimation of a loaded vehicle's inertial parameters from
+//! suspension displacements and accelerations on CAN.
+//!
+//! The crate is a functional core with an imperative shell (DESIGN.md section 1):
+//!
+//! * [`estimator`]: the paper's method (De Bruyne et al., IFAC 2011, section 3)
+//!   as a pure, deterministic state machine;
+//! * [`codec`]: DBC decoding and encoding, bytes to physical values and back;
+//! * [`candump`]: candump log lines, read and written;
+//! * [`sim`]: a full-vehicle ride simulator that makes recorded drives;
+//! * [`config`]: the vehicle and estimator configuration, parsed from TOML text.
+//!
+//! # Determinism contract
+//!
+//! 1. No clock reads in the core: every sample carries its timestamp.
+//! 2. One seed: Monte Carlo draws come from a `ChaCha8Rng` seeded from the
+//!    configuration and owned by the caller.
+//! 3. Same input, same output: for a given configuration, DBC, seed and input,
+//!    the outputs are bit-identical, live or offline, run after run.
+#![warn(missing_docs)]
+
+pub mod candump;
+pub mod codec;
+pub mod config;
+pub mod estimator;
+pub mod frame;
+pub mod sim;
