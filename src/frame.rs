@@ -151,11 +151,13 @@ pub fn is_fd_length(len: usize) -> bool {
     matches!(len, 0..=8 | 12 | 16 | 20 | 24 | 32 | 48 | 64)
 }
 
-/// A value with the time it was seen, seconds on the input's time base.
+/// A value with the time it was seen, in integer nanoseconds on the input's
+/// time base (the log's or the kernel's), so that stamps survive a round trip
+/// through a candump log exactly.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Timestamped<T> {
-    /// Seconds on the input's time base (the log's or the kernel's).
-    pub t_s: f64,
+    /// Nanoseconds since the input's epoch (Unix time for logs and sockets).
+    pub t_ns: u64,
     /// The value.
     pub value: T,
 }
