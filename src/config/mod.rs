@@ -1,0 +1,524 @@
+//! The vehicle and estimator configuration: TOML text in, a validated
+//! [`Config`] out.
+//!
+//! Owns: the schema (serde, unknown keys rejected), the checks of every value
+//! (positive masses, monotonic tables, points inside the vehicle, priors that
+//! are distributions) and the error that names the key and the reason. Does
+//! not read files: the shell reads the text and passes it in
+//! ([`Config::from_toml_str`]).
+//!
+//! Positions are in the reporting convention of DESIGN.md section 2 (x behind
+//! the front axle); [`Position::to_iso`] converts to the internal ISO 8855 frame.
+
+mod validate;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// The default configuration: the reference vehicle, embedded in the binary.
+pub const REFERENCE_TOML: &str = include_str!("../../config/inertiad.toml");
+
+/// A configuration error: which key, and what is wrong with it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// The text is not TOML, or does not match the schema (unknown key,
+    /// missing key, wrong type).
+    #[error("{source_name}:{line}:{column}: {message}")]
+    Syntax {
+        /// Where the text came from (a path, or `<builtin>`).
+        source_name: String,
+        /// 1-based line of the offending text.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What the parser says.
+        message: String,
+    },
+    /// A value parsed but is not acceptable.
+    #[error("{source_name}: {key}: {reason}")]
+    Invalid {
+        /// Where the text came from.
+        source_name: String,
+        /// Dotted path of the key, e.g. `suspension.front.spring_table[3]`.
+        key: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+/// A point in the reporting convention: x behind the front axle, y left, z up, m.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Position(pub [f64; 3]);
+
+impl Position {
+    /// The same point in the internal ISO 8855 frame (x forward).
+    #[must_use]
+    pub fn to_iso(self) -> Vector3<f64> {
+        Vector3::new(-self.0[0], self.0[1], self.0[2])
+    }
+}
+
+/// The whole configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Geometry and the empty vehicle.
+    pub vehicle: Vehicle,
+    /// Spring, anti-roll bar, damper and tyre per axle.
+    pub suspension: Suspension,
+    /// Allocation points and their priors.
+    pub allocation: Allocation,
+    /// The occupant model.
+    pub occupant: Occupant,
+    /// Filter, allocator, uncertainty and state settings.
+    pub estimator: Estimator,
+    /// CAN inputs and outputs.
+    pub can: Can,
+    /// The live daemon.
+    #[serde(default)]
+    pub daemon: Daemon,
+}
+
+/// Geometry and the empty vehicle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Vehicle {
+    /// A name for logs and reports.
+    pub name: String,
+    /// Wheelbase, m.
+    pub wheelbase_m: f64,
+    /// Front track, m.
+    pub track_front_m: f64,
+    /// Rear track, m.
+    pub track_rear_m: f64,
+    /// Height of the wheel centres (loaded radius), m.
+    pub wheel_centre_height_m: f64,
+    /// Interior extent along x (behind the front axle), m: [front, rear].
+    pub interior_x_m: [f64; 2],
+    /// Interior half-width, m.
+    pub interior_half_width_m: f64,
+    /// Interior height (roof above ground), m.
+    pub interior_height_m: f64,
+    /// The empty vehicle (K&C data).
+    pub empty: EmptyVehicle,
+}
+
+/// The empty vehicle as measured on a K&C rig.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmptyVehicle {
+    /// Total mass, unsprung masses included, kg.
+    pub mass_kg: f64,
+    /// Centre of gravity, reporting convention, m.
+    pub cog_m: Position,
+    /// Inertia tensor about the COG, ISO axes, kg·m².
+    pub inertia_kgm2: InertiaTensor,
+    /// Unsprung mass per front corner, kg.
+    pub unsprung_mass_front_kg: f64,
+    /// Unsprung mass per rear corner, kg.
+    pub unsprung_mass_rear_kg: f64,
+}
+
+/// An inertia tensor by its components in ISO 8855 axes, kg·m².
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InertiaTensor {
+    /// Roll moment.
+    pub xx: f64,
+    /// Pitch moment.
+    pub yy: f64,
+    /// Yaw moment.
+    pub zz: f64,
+    /// Product of inertia I_xz = ∫x·z dm, as K&C rigs and the NHTSA database
+    /// tabulate it; the tensor holds −I_xz off the diagonal.
+    #[serde(default)]
+    pub xz: f64,
+    /// Product of inertia x–y.
+    #[serde(default)]
+    pub xy: f64,
+    /// Product of inertia y–z.
+    #[serde(default)]
+    pub yz: f64,
+}
+
+impl InertiaTensor {
+    /// The symmetric tensor: products enter off the diagonal with a minus sign.
+    #[must_use]
+    pub fn to_matrix(&self) -> nalgebra::Matrix3<f64> {
+        nalgebra::Matrix3::new(
+            self.xx, -self.xy, -self.xz, //
+            -self.xy, self.yy, -self.yz, //
+            -self.xz, -self.yz, self.zz,
+        )
+    }
+}
+
+/// Front and rear suspension.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Suspension {
+    /// Front axle.
+    pub front: Axle,
+    /// Rear axle.
+    pub rear: Axle,
+}
+
+/// One axle's wheel-referred suspension characteristics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Axle {
+    /// [compression m, spring force N] rows, strictly increasing in both.
+    pub spring_table: Vec<[f64; 2]>,
+    /// Anti-roll bar rate per unit left-minus-right compression, N/m.
+    pub anti_roll_bar_n_per_m: f64,
+    /// Damper rate (simulator only), N·s/m.
+    pub damper_n_s_per_m: f64,
+    /// Tyre vertical stiffness (simulator only), N/m.
+    pub tyre_stiffness_n_per_m: f64,
+    /// Tyre vertical damping (simulator only), N·s/m.
+    pub tyre_damping_n_s_per_m: f64,
+}
+
+/// The allocation points.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Allocation {
+    /// Driver's seat.
+    pub driver: Seat,
+    /// Front passenger's seat.
+    pub front_passenger: Seat,
+    /// Rear left seat.
+    pub rear_left: Seat,
+    /// Rear centre seat.
+    pub rear_center: Seat,
+    /// Rear right seat.
+    pub rear_right: Seat,
+    /// Luggage compartment.
+    pub luggage: Luggage,
+    /// Fuel tank.
+    pub fuel: Fuel,
+}
+
+/// A seat: its H-point and the prior of the mass on it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Seat {
+    /// H-point, reporting convention, m.
+    pub h_point_m: Position,
+    /// Prior mixture.
+    pub prior: Vec<PriorComponent>,
+}
+
+/// The luggage compartment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Luggage {
+    /// Centre of the compartment floor, reporting convention, m.
+    pub floor_center_m: Position,
+    /// Interior box: length (x), width (y), height (z), m.
+    pub box_m: [f64; 3],
+    /// COG height above the floor of light luggage, m.
+    pub cog_height_light_m: f64,
+    /// COG height above the floor at `full_mass_kg`, m.
+    pub cog_height_full_m: f64,
+    /// Mass at which the COG reaches `cog_height_full_m`, kg.
+    pub full_mass_kg: f64,
+    /// Prior mixture.
+    pub prior: Vec<PriorComponent>,
+}
+
+/// How the fuel tank is treated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FuelMode {
+    /// The level is taken to be as in the empty data.
+    Ignored,
+    /// `level_l` is the current level.
+    Known,
+    /// An allocation point with a Gaussian prior about the empty data's level.
+    Estimated,
+}
+
+/// The fuel tank.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fuel {
+    /// How the tank is treated.
+    pub mode: FuelMode,
+    /// Centre of the tank, reporting convention, m.
+    pub tank_center_m: Position,
+    /// Capacity, L.
+    pub capacity_l: f64,
+    /// Fuel density, kg/L.
+    pub density_kg_per_l: f64,
+    /// Level contained in the empty-vehicle data, L.
+    pub level_in_empty_data_l: f64,
+    /// Current level when `mode = "known"`, L.
+    pub level_l: f64,
+    /// Prior 1-sigma when `mode = "estimated"`, kg.
+    pub sigma_kg: f64,
+}
+
+impl Fuel {
+    /// Fuel mass relative to the empty data for `mode = "known"`, kg.
+    #[must_use]
+    pub fn known_delta_kg(&self) -> f64 {
+        (self.level_l - self.level_in_empty_data_l) * self.density_kg_per_l
+    }
+
+    /// Range of the fuel mass relative to the empty data, kg: [empty tank, full].
+    #[must_use]
+    pub fn delta_range_kg(&self) -> [f64; 2] {
+        [
+            -self.level_in_empty_data_l * self.density_kg_per_l,
+            (self.capacity_l - self.level_in_empty_data_l) * self.density_kg_per_l,
+        ]
+    }
+}
+
+/// One component of an allocation point's prior mixture.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum PriorComponent {
+    /// No mass at this point.
+    Empty {
+        /// Prior probability of this component.
+        weight: f64,
+    },
+    /// A Gaussian truncated to [min_kg, max_kg].
+    Normal {
+        /// A name for reports ("adult", "child").
+        #[serde(default)]
+        label: String,
+        /// Prior probability of this component.
+        weight: f64,
+        /// Mean, kg.
+        mean_kg: f64,
+        /// Standard deviation, kg.
+        sigma_kg: f64,
+        /// Lower bound, kg.
+        min_kg: f64,
+        /// Upper bound, kg.
+        max_kg: f64,
+    },
+}
+
+/// The occupant model's parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Occupant {
+    /// Body mass index that relates stature to mass, kg/m².
+    pub bmi_kg_m2: f64,
+    /// Back angle rearward of vertical, degrees.
+    pub back_angle_deg: f64,
+    /// Thigh angle above horizontal, degrees.
+    pub thigh_angle_deg: f64,
+    /// Knee angle between thigh and shank, degrees.
+    pub knee_angle_deg: f64,
+}
+
+/// Which allocator distributes the payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AllocatorChoice {
+    /// Exact maximum a posteriori over occupancy patterns.
+    Exact,
+    /// The paper's Monte Carlo method.
+    MonteCarlo,
+}
+
+/// Estimator settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Estimator {
+    /// Butterworth cutoff, Hz.
+    pub filter_cutoff_hz: f64,
+    /// Allocator.
+    pub allocator: AllocatorChoice,
+    /// Monte Carlo experiments per update.
+    pub monte_carlo_experiments: usize,
+    /// Seed of the Monte Carlo generator.
+    pub seed: u64,
+    /// Period of estimate updates and broadcasts, s.
+    pub update_period_s: f64,
+    /// 1-sigma of each corner's spring force, N.
+    pub corner_force_sigma_n: f64,
+    /// Relative 1-sigma of an occupant's inertia about its COG.
+    pub occupant_inertia_sigma_rel: f64,
+    /// 1-sigma of an occupant's COG height, m.
+    pub occupant_cog_height_sigma_m: f64,
+    /// Estimate state settings.
+    pub state: StateSettings,
+}
+
+/// Estimate state settings (DESIGN.md 3.8).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateSettings {
+    /// Filter settling time before leaving INIT, s.
+    pub settle_time_s: f64,
+    /// Mass rate below which the estimate is steady, kg/s.
+    pub steady_mass_rate_kg_per_s: f64,
+    /// How long it must stay steady to be VALID, s.
+    pub hold_time_s: f64,
+    /// Mean displacement step that signals a load change, m.
+    pub load_change_displacement_m: f64,
+    /// How long the step must persist, s.
+    pub load_change_time_s: f64,
+    /// Cycle times without a frame before an input is stale.
+    pub timeout_cycles: f64,
+    /// Allowed departure of |specific force| from standard gravity, m/s².
+    pub max_specific_force_error_mps2: f64,
+    /// Lowest plausible payload, kg.
+    pub payload_min_kg: f64,
+    /// Highest plausible payload, kg.
+    pub payload_max_kg: f64,
+}
+
+/// CAN inputs and outputs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Can {
+    /// DBC describing the inputs (relative to the config file's folder).
+    pub input_dbc: String,
+    /// DBC describing the outputs.
+    pub output_dbc: String,
+    /// Interfaces to read.
+    pub input_interfaces: Vec<String>,
+    /// Interface to broadcast on.
+    pub output_interface: String,
+    /// Suspension displacement message.
+    pub suspension: SuspensionInput,
+    /// Acceleration message.
+    pub acceleration: AccelerationInput,
+    /// Vehicle status message.
+    pub vehicle_status: StatusInput,
+}
+
+/// Where the four displacements come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuspensionInput {
+    /// DBC message name.
+    pub message: String,
+    /// Nominal cycle time, s.
+    pub cycle_s: f64,
+    /// Signals for FL, FR, RL, RR.
+    pub signals: [String; 4],
+    /// Factor applied after conversion to m.
+    pub scale: [f64; 4],
+    /// Added after scaling, m.
+    pub offset_m: [f64; 4],
+    /// Alive counter signal, if any.
+    #[serde(default)]
+    pub alive_counter: Option<String>,
+}
+
+/// Where the three accelerations come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AccelerationInput {
+    /// DBC message name.
+    pub message: String,
+    /// Nominal cycle time, s.
+    pub cycle_s: f64,
+    /// Signals for longitudinal, lateral, vertical.
+    pub signals: [String; 3],
+    /// Factor applied after conversion to m/s².
+    pub scale: [f64; 3],
+    /// Added after scaling, m/s².
+    pub offset_mps2: [f64; 3],
+    /// Alive counter signal, if any.
+    #[serde(default)]
+    pub alive_counter: Option<String>,
+}
+
+/// Where speed and the door switch come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StatusInput {
+    /// DBC message name.
+    pub message: String,
+    /// Nominal cycle time, s.
+    pub cycle_s: f64,
+    /// Vehicle speed signal.
+    pub speed_signal: String,
+    /// Door/tailgate/boot open signal.
+    pub door_signal: String,
+}
+
+/// Live-daemon settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Daemon {
+    /// Where the last good estimate is kept.
+    pub state_directory: String,
+    /// How often it is written, s.
+    pub persist_period_s: f64,
+}
+
+impl Default for Daemon {
+    fn default() -> Self {
+        Self {
+            state_directory: "/var/lib/inertiad".into(),
+            persist_period_s: 60.0,
+        }
+    }
+}
+
+impl Config {
+    /// Parse and validate TOML text; `source_name` names it in errors.
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, ConfigError> {
+        let config: Config = toml::from_str(text).map_err(|e| {
+            let (line, column) = e
+                .span()
+                .map(|s| line_column(text, s.start))
+                .unwrap_or((1, 1));
+            ConfigError::Syntax {
+                source_name: source_name.to_owned(),
+                line,
+                column,
+                message: e.message().trim().to_owned(),
+            }
+        })?;
+        config
+            .validate()
+            .map_err(|(key, reason)| ConfigError::Invalid {
+                source_name: source_name.to_owned(),
+                key,
+                reason,
+            })?;
+        Ok(config)
+    }
+
+    /// The embedded reference vehicle.
+    #[must_use]
+    pub fn reference() -> Self {
+        Self::from_toml_str(REFERENCE_TOML, "<builtin>")
+            .expect("the embedded reference config is valid (tested)")
+    }
+
+    /// A stable 64-bit tag of the vehicle-describing parts of the config
+    /// (FNV-1a over their canonical JSON, fields in declaration order), to
+    /// match persisted estimates.
+    #[must_use]
+    pub fn vehicle_hash(&self) -> u64 {
+        let canonical = serde_json::to_string(&(
+            &self.vehicle,
+            &self.suspension,
+            &self.allocation,
+            &self.occupant,
+        ))
+        .expect("plain data structs always serialise to JSON");
+        canonical.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    }
+}
+
+fn line_column(text: &str, byte: usize) -> (usize, usize) {
+    let before = &text[..byte.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, str::len) + 1;
+    (line, column)
+}
