@@ -1,6 +1,7 @@
 //! The estimator core (paper section 3, DESIGN.md section 3).
 
 pub mod allocation;
+pub mod lowpass;
 pub mod luggage;
 pub mod mass_properties;
 pub mod occupant;
