@@ -433,9 +433,25 @@ impl<R: BufRead> Iterator for LogReader<R> {
     }
 }
 
+/// First `\n`, eight bytes at a time (the classic "has zero byte" test on
+/// `word ^ 0x0A0A..`); a byte-wise scan was a sixth of the read time.
 #[inline]
 fn find_newline(s: &[u8]) -> Option<usize> {
-    s.iter().position(|&b| b == b'\n')
+    const LO: u64 = 0x0101_0101_0101_0101;
+    const HI: u64 = 0x8080_8080_8080_8080;
+    const NL: u64 = LO * b'\n' as u64;
+    let chunks = s.chunks_exact(8);
+    let tail = chunks.remainder();
+    for (k, c) in chunks.enumerate() {
+        let w = u64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]) ^ NL;
+        let hit = w.wrapping_sub(LO) & !w & HI;
+        if hit != 0 {
+            // The lowest flagged byte is exact (borrows only propagate upwards).
+            return Some(8 * k + (hit.trailing_zeros() / 8) as usize);
+        }
+    }
+    let base = s.len() - tail.len();
+    tail.iter().position(|&b| b == b'\n').map(|p| base + p)
 }
 
 /// Parses a line of at most `MAX_LINE_LEN` bytes; `truncated` says the real
@@ -456,7 +472,9 @@ fn is_space(b: u8) -> bool {
 }
 
 /// The line grammar. Indices are into `s`, so columns in errors are the
-/// line's own (1-based: index + 1).
+/// line's own (1-based: index + 1). Inlined so that the record is built in
+/// place rather than moved through each return.
+#[inline(always)]
 fn parse(s: &[u8], line_no: usize) -> Result<Line, ParseError> {
     let mut end = s.len();
     while end > 0 && is_space(s[end - 1]) {
@@ -608,7 +626,7 @@ fn parse_dropcount(s: &[u8]) -> Option<u64> {
 }
 
 /// The frame text `s[start..end]`; returns the frame and a raw DLC suffix.
-#[inline]
+#[inline(always)]
 fn parse_frame(s: &[u8], start: usize, end: usize) -> Result<(CanFrame, Option<u8>), ParseError> {
     let tok = &s[start..end];
     let hash = tok
@@ -782,9 +800,20 @@ fn parse_data(
         if j >= n_end {
             return Ok((n, j));
         }
+        // Fast path: a pair of hex digits, one branch (NOT_HEX has high bits).
+        if j + 1 < n_end && n < max {
+            let hi = HEX[usize::from(tok[j])];
+            let lo = HEX[usize::from(tok[j + 1])];
+            if (hi | lo) < 0x10 {
+                out[n] = (hi << 4) | lo;
+                n += 1;
+                j += 2;
+                continue;
+            }
+        }
+        // Slow path: the end of classic data at '_', or say what is wrong.
         let c = tok[j];
-        let hi = HEX[usize::from(c)];
-        if hi == NOT_HEX {
+        if HEX[usize::from(c)] == NOT_HEX {
             if c == b'_' && !fd {
                 return Ok((n, j));
             }
@@ -801,26 +830,15 @@ fn parse_data(
                 max,
             });
         }
-        let Some(&c2) = tok.get(j + 1) else {
-            return Err(ParseError::OddDataDigits {
+        return Err(match tok.get(j + 1) {
+            None | Some(b'.' | b'_') => ParseError::OddDataDigits {
                 column: start + j + 1,
-            });
-        };
-        let lo = HEX[usize::from(c2)];
-        if lo == NOT_HEX {
-            if c2 == b'.' || c2 == b'_' {
-                return Err(ParseError::OddDataDigits {
-                    column: start + j + 1,
-                });
-            }
-            return Err(ParseError::BadHex {
+            },
+            Some(&c2) => ParseError::BadHex {
                 field: Field::Data,
                 found: c2,
                 column: start + j + 2,
-            });
-        }
-        out[n] = (hi << 4) | lo;
-        n += 1;
-        j += 2;
+            },
+        });
     }
 }
