@@ -417,3 +417,86 @@ fn reads_the_committed_can_utils_output() {
     }
     assert_eq!(reader.stats().records, 10);
 }
+
+// ------------------------------------------------- allocation accounting ---
+
+/// Counts allocations per thread, so parallel tests do not disturb each other.
+struct CountingAlloc;
+
+thread_local! {
+    static ALLOCS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+fn count() {
+    // `try_with`: the slot may be gone while a thread is torn down.
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: forwards every call to the system allocator unchanged.
+unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        count();
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, new: usize) -> *mut u8 {
+        count();
+        unsafe { std::alloc::System.realloc(ptr, layout, new) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
+fn allocations_during<T>(f: impl FnOnce() -> T) -> (u64, T) {
+    let before = ALLOCS.with(std::cell::Cell::get);
+    let out = f();
+    (ALLOCS.with(std::cell::Cell::get) - before, out)
+}
+
+#[test]
+fn reading_and_writing_allocate_nothing_per_line() {
+    let log = tmp("alloc.log");
+    let records = write_log(&log);
+    let mut text = fs::read(&log).unwrap();
+    fs::remove_file(log).ok();
+    text.extend_from_slice(b"# comment\n\n(1.5) can0 123#1G\nDROPCOUNT: dropped 1 CAN frame\n");
+    let lines = records.len() + 4;
+
+    // In place: nothing at all.
+    let (n, (ok, bad)) = allocations_during(|| {
+        let mut reader = LogReader::new(&text[..]);
+        let ok = reader.by_ref().filter(Result::is_ok).count();
+        (ok, reader.stats().errors)
+    });
+    assert_eq!((ok, bad), (records.len(), 1));
+    assert_eq!(n, 0, "{n} allocations reading {lines} lines from a slice");
+
+    // Through a small BufReader, lines straddle refills and are copied into a
+    // reused line buffer: the BufReader's buffer and the line buffer's few
+    // growth steps (5 when measured), however many lines.
+    let (n, ok) = allocations_during(|| {
+        let src = BufReader::with_capacity(64, &text[..]);
+        LogReader::new(src).filter(Result::is_ok).count()
+    });
+    assert_eq!(ok, records.len());
+    assert!(
+        n <= 8,
+        "{n} allocations reading {lines} lines through a BufReader"
+    );
+
+    // Writing into a sink with room: nothing.
+    let mut out: Vec<u8> = Vec::with_capacity(text.len());
+    let mut s = String::with_capacity(text.len());
+    let (n, ()) = allocations_during(|| {
+        let mut w = LogWriter::new(&mut out);
+        for r in &records {
+            w.write_record(r).unwrap();
+            inertiad::candump::format_record(&mut s, r, StampPrecision::Micros);
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations writing {} lines", records.len());
+    assert_eq!(out, s.as_bytes());
+}
