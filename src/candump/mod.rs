@@ -8,7 +8,7 @@
 //! |---|---|
 //! | `123#DEADBEEF`, `12345678#11.22` | classic data; 3 hex digits = 11-bit ID, 8 = 29-bit ID; bytes may be separated by `.` |
 //! | `123#R`, `123#r`, `123#R3` | remote request, optional DLC digit 0..8 |
-//! | `123#1122334455667788_E`, `333#R8_E` | 8-byte classic frame with a raw DLC 9..F (can-utils ≥ 2021: `len8_dlc`) |
+//! | `123#1122334455667788_E`, `333#R8_E` | 8-byte classic frame with a raw DLC 9..F (`len8_dlc`; can-utils after 2020.11) |
 //! | `123##1DEAD` | CAN FD: one flags nibble (BRS 0x1, ESI 0x2, FDF 0x4 ignored), then 0..64 bytes |
 //! | `20000004#0004000000000000` | error frame: 8-digit ID with `CAN_ERR_FLAG` (0x2000_0000) set |
 //!
@@ -24,6 +24,23 @@
 //! bits in an 8-digit ID other than `CAN_ERR_FLAG`, FD payload lengths that are
 //! not FD lengths (9..=11, ...), an RTR DLC above 8, and unknown trailing fields
 //! are errors here. CAN XL lines are rejected because [`CanFrame`] cannot hold them.
+//!
+//! ```
+//! use inertiad::candump::{IfName, LogReader, LogWriter};
+//!
+//! let log = "(1436509052.249713) vcan0 044#2A366C2BBA\n# comment\n(1436509052.3) vcan0 12#\n";
+//! let mut reader = LogReader::new(log.as_bytes());
+//! let rec = reader.next().unwrap()?;
+//! assert_eq!((rec.t_ns, rec.frame.id, rec.interface.as_str()), (1_436_509_052_249_713_000, 0x44, "vcan0"));
+//! let err = reader.next().unwrap().unwrap_err();
+//! assert_eq!(err.to_string(), "line 3: identifier has 2 hex digits; expected 3 (11-bit) or 8 (29-bit)");
+//! assert_eq!((reader.stats().comments, reader.stats().errors), (1, 1));
+//!
+//! let mut out = LogWriter::new(Vec::new());
+//! out.write_frame(rec.t_ns + 999, &IfName::new("can0")?, &rec.frame)?;
+//! assert_eq!(out.into_inner(), b"(1436509052.249713) can0 044#2A366C2BBA\n");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 //!
 //! Conventions for frames that [`CanFrame`] leaves open: an error frame is read
 //! with `extended = true` (its class bits live in the 29-bit ID field) and

@@ -252,7 +252,7 @@ impl LogError {
 /// Counters of what a [`LogReader`] has seen so far.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct ReadStats {
-    /// Lines read, of every kind.
+    /// Lines read, of every kind (`records + errors + skipped()`).
     pub lines: u64,
     /// Frame lines returned as records.
     pub records: u64,
@@ -402,7 +402,8 @@ impl<R: BufRead> Iterator for LogReader<R> {
                 },
             };
             self.line = line_no;
-            self.stats.lines += 1;
+            // A line that could not be read is not counted in `lines`.
+            self.stats.lines += u64::from(parsed.is_ok());
             match parsed {
                 Err(source) => {
                     self.done = true;

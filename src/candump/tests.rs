@@ -714,6 +714,7 @@ fn reader_reports_an_io_error_once_and_stops() {
     assert!(matches!(e, LogError::Io { line: 2, .. }), "{e:?}");
     assert!(e.to_string().starts_with("line 2: read failed"), "{e}");
     assert!(reader.next().is_none());
+    assert_eq!((reader.stats().lines, reader.stats().records), (1, 1));
 }
 
 // ---------------------------------------------------------------- writer ---
