@@ -1,0 +1,1234 @@
+//! Our DBC data model ([`Database`], [`Message`]) and its loader on can-dbc.
+//!
+//! can-dbc parses; everything it lets through that a decoder must not accept
+//! is checked here, with file and line: 11-bit IDs above 0x7FF, extended IDs
+//! beyond 29 bits, signals outside their message, overlapping signals,
+//! duplicate IDs and names, zero factors, floats of the wrong size, and
+//! multiplexing beyond one plain multiplexor.
+
+use std::borrow::Cow;
+use std::collections::{HashMap, HashSet};
+
+use can_dbc::{AttributeValue, MultiplexIndicator, NumericValue, SignalExtendedValueType};
+
+use super::error::{DbcError, DbcErrorKind, DecodeError, EncodeError};
+use super::scan::{Scan, ScannedMessage};
+use super::signal::{ByteOrder, Layout, Multiplex, Signal, ValueType};
+use crate::frame::{CanFrame, EXTENDED_ID_MAX, FrameKind, STANDARD_ID_MAX};
+
+/// Bit 31 of a DBC message ID marks an extended (29-bit) identifier.
+const DBC_EXTENDED_FLAG: u64 = 1 << 31;
+
+/// Pseudo-message that holds signals not mapped to any frame (Vector tools).
+const INDEPENDENT_SIGNALS: &str = "VECTOR__INDEPENDENT_SIG_MSG";
+
+/// Which signals saturated while encoding a message.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct EncodeReport {
+    /// Indices (into [`Message::signals`]) of the signals whose value was
+    /// outside the DBC range or the raw type and was clamped. Empty, and not
+    /// allocated, in the normal case.
+    pub saturated: Vec<usize>,
+}
+
+impl EncodeReport {
+    /// True when some value was clamped.
+    #[must_use]
+    pub fn is_saturated(&self) -> bool {
+        !self.saturated.is_empty()
+    }
+}
+
+/// A decoded frame for display: the message name and the active signals with
+/// their physical values, in DBC order.
+pub type DecodedFrame<'a> = (&'a str, Vec<(&'a str, f64)>);
+
+/// One message (frame layout) of a DBC.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Message {
+    name: String,
+    id: u32,
+    extended: bool,
+    size: usize,
+    transmitter: Option<String>,
+    comment: Option<String>,
+    cycle_time_ms: Option<f64>,
+    signals: Vec<Signal>,
+    multiplexor: Option<usize>,
+}
+
+impl Message {
+    /// Message name.
+    #[must_use]
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Identifier without the DBC's bit-31 flag.
+    #[must_use]
+    pub fn id(&self) -> u32 {
+        self.id
+    }
+
+    /// True for a 29-bit identifier.
+    #[must_use]
+    pub fn is_extended(&self) -> bool {
+        self.extended
+    }
+
+    /// Length in bytes (0..=64).
+    #[must_use]
+    pub fn size(&self) -> usize {
+        self.size
+    }
+
+    /// True when the message needs a CAN FD frame (longer than 8 bytes).
+    #[must_use]
+    pub fn is_fd(&self) -> bool {
+        self.size > 8
+    }
+
+    /// Sending node, if named.
+    #[must_use]
+    pub fn transmitter(&self) -> Option<&str> {
+        self.transmitter.as_deref()
+    }
+
+    /// The `CM_ BO_` comment, if any.
+    #[must_use]
+    pub fn comment(&self) -> Option<&str> {
+        self.comment.as_deref()
+    }
+
+    /// `GenMsgCycleTime` in milliseconds (own value, else the attribute's
+    /// default), when positive.
+    #[must_use]
+    pub fn cycle_time_ms(&self) -> Option<f64> {
+        self.cycle_time_ms
+    }
+
+    /// Signals in DBC order; decode and encode buffers are indexed likewise.
+    #[must_use]
+    pub fn signals(&self) -> &[Signal] {
+        &self.signals
+    }
+
+    /// A signal by name.
+    #[must_use]
+    pub fn signal(&self, name: &str) -> Option<&Signal> {
+        self.signals.iter().find(|s| s.name == name)
+    }
+
+    /// The index of a signal by name.
+    #[must_use]
+    pub fn signal_index(&self, name: &str) -> Option<usize> {
+        self.signals.iter().position(|s| s.name == name)
+    }
+
+    /// The multiplexor switch signal, if the message is multiplexed.
+    #[must_use]
+    pub fn multiplexor(&self) -> Option<&Signal> {
+        self.multiplexor.map(|i| &self.signals[i])
+    }
+
+    /// The multiplexor's raw value in a payload (`None` when the message is
+    /// not multiplexed or the value is negative, which selects nothing).
+    ///
+    /// # Errors
+    /// [`DecodeError::TooShort`] when the payload is shorter than the message.
+    pub fn selector(&self, data: &[u8]) -> Result<Option<u64>, DecodeError> {
+        self.check_len(data)?;
+        Ok(self.selector_unchecked(data))
+    }
+
+    #[inline]
+    fn selector_unchecked(&self, data: &[u8]) -> Option<u64> {
+        let mux = &self.signals[self.multiplexor?];
+        selector_from_bits(mux, mux.layout.extract(data))
+    }
+
+    fn check_len(&self, data: &[u8]) -> Result<(), DecodeError> {
+        if data.len() < self.size {
+            Err(DecodeError::TooShort {
+                expected: self.size,
+                actual: data.len(),
+            })
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Decodes every signal's physical value into `out[i]` (`i` as in
+    /// [`Message::signals`]); multiplexed signals not selected by the
+    /// multiplexor get NaN. Allocation-free: the hot path.
+    ///
+    /// Bytes beyond the message length are ignored (as cantools does).
+    ///
+    /// # Errors
+    /// [`DecodeError::TooShort`] for a payload shorter than the message,
+    /// [`DecodeError::OutputTooSmall`] when `out` is shorter than the signal list.
+    #[inline]
+    pub fn decode_into(&self, data: &[u8], out: &mut [f64]) -> Result<(), DecodeError> {
+        self.check_len(data)?;
+        if out.len() < self.signals.len() {
+            return Err(DecodeError::OutputTooSmall {
+                expected: self.signals.len(),
+                actual: out.len(),
+            });
+        }
+        let selector = self.selector_unchecked(data);
+        for (signal, slot) in self.signals.iter().zip(out.iter_mut()) {
+            *slot = if signal.is_active(selector) {
+                // In bounds: every signal fits in `size` bytes (checked at load).
+                signal.physical_from_bits(signal.layout.extract(data))
+            } else {
+                f64::NAN
+            };
+        }
+        Ok(())
+    }
+
+    /// The active signals of a payload with their physical values, in DBC order.
+    ///
+    /// # Errors
+    /// [`DecodeError::TooShort`] for a payload shorter than the message.
+    pub fn decode(&self, data: &[u8]) -> Result<Vec<(&str, f64)>, DecodeError> {
+        self.check_len(data)?;
+        let selector = self.selector_unchecked(data);
+        Ok(self
+            .signals
+            .iter()
+            .filter(|s| s.is_active(selector))
+            .map(|s| (s.name(), s.physical_from_bits(s.layout.extract(data))))
+            .collect())
+    }
+
+    /// Encodes physical values (`values[i]` for signal `i`) into
+    /// `out[..size]`, which is zeroed first. The multiplexor's value selects
+    /// which multiplexed signals are written; the values of the others are
+    /// ignored (NaN is fine there). Out-of-range values saturate and are
+    /// reported (see [`Signal::to_raw`]); rounding is half to even, as in
+    /// cantools. Allocation-free unless something saturates.
+    ///
+    /// # Errors
+    /// [`EncodeError::NotANumber`] for a NaN value of an active signal,
+    /// [`EncodeError::TooFewValues`], [`EncodeError::OutputTooSmall`].
+    /// On error the content of `out` is unspecified.
+    pub fn encode_into(&self, values: &[f64], out: &mut [u8]) -> Result<EncodeReport, EncodeError> {
+        if values.len() < self.signals.len() {
+            return Err(EncodeError::TooFewValues {
+                expected: self.signals.len(),
+                actual: values.len(),
+            });
+        }
+        if out.len() < self.size {
+            return Err(EncodeError::OutputTooSmall {
+                expected: self.size,
+                actual: out.len(),
+            });
+        }
+        out[..self.size].fill(0);
+        let selector = match self.multiplexor {
+            Some(m) => {
+                let mux = &self.signals[m];
+                selector_from_bits(mux, mux.bits_from_physical(values[m])?.0)
+            }
+            None => None,
+        };
+        let mut report = EncodeReport::default();
+        for (i, (signal, &value)) in self.signals.iter().zip(values).enumerate() {
+            if !signal.is_active(selector) {
+                continue;
+            }
+            let (bits, saturated) = signal.bits_from_physical(value)?;
+            signal.layout.insert(out, bits);
+            if saturated {
+                report.saturated.push(i);
+            }
+        }
+        Ok(report)
+    }
+
+    /// Encodes named physical values into a payload of the message's length.
+    /// Every signal active for the given multiplexor value needs a value;
+    /// values for inactive multiplexed signals are ignored.
+    ///
+    /// # Errors
+    /// [`EncodeError::UnknownSignal`], [`EncodeError::MissingSignal`], and
+    /// those of [`Message::encode_into`].
+    pub fn encode(&self, values: &[(&str, f64)]) -> Result<(Vec<u8>, EncodeReport), EncodeError> {
+        let mut slots = vec![None; self.signals.len()];
+        for &(name, value) in values {
+            let i = self
+                .signal_index(name)
+                .ok_or_else(|| EncodeError::UnknownSignal {
+                    message: self.name.clone(),
+                    signal: name.to_string(),
+                })?;
+            slots[i] = Some(value);
+        }
+        let selector = match self.multiplexor {
+            Some(m) => {
+                let mux = &self.signals[m];
+                let value = slots[m].ok_or_else(|| EncodeError::MissingSignal {
+                    signal: mux.name.clone(),
+                })?;
+                selector_from_bits(mux, mux.bits_from_physical(value)?.0)
+            }
+            None => None,
+        };
+        let mut plain = Vec::with_capacity(slots.len());
+        for (signal, slot) in self.signals.iter().zip(&slots) {
+            match slot {
+                Some(v) => plain.push(*v),
+                None if signal.is_active(selector) => {
+                    return Err(EncodeError::MissingSignal {
+                        signal: signal.name.clone(),
+                    });
+                }
+                None => plain.push(f64::NAN),
+            }
+        }
+        let mut out = vec![0; self.size];
+        let report = self.encode_into(&plain, &mut out)?;
+        Ok((out, report))
+    }
+
+    /// Encodes into a frame: classic for up to 8 bytes, CAN FD (no bit rate
+    /// switch) above, padded with zeros to the next valid FD length.
+    ///
+    /// # Errors
+    /// As [`Message::encode_into`].
+    pub fn encode_frame(&self, values: &[f64]) -> Result<(CanFrame, EncodeReport), EncodeError> {
+        let mut buf = [0u8; 64];
+        let report = self.encode_into(values, &mut buf)?;
+        let (len, kind) = if self.size <= 8 {
+            (self.size, FrameKind::Classic)
+        } else {
+            let len = [12, 16, 20, 24, 32, 48, 64]
+                .into_iter()
+                .find(|&l| l >= self.size)
+                .unwrap_or(64);
+            (
+                len,
+                FrameKind::Fd {
+                    brs: false,
+                    esi: false,
+                },
+            )
+        };
+        // The ID and length were validated at load, so this always succeeds.
+        let frame = CanFrame::new(self.id, self.extended, &buf[..len], kind).ok_or(
+            EncodeError::OutputTooSmall {
+                expected: self.size,
+                actual: len,
+            },
+        )?;
+        Ok((frame, report))
+    }
+}
+
+/// The selector a multiplexor's raw bits stand for (negative selects nothing).
+#[inline]
+fn selector_from_bits(mux: &Signal, bits: u64) -> Option<u64> {
+    match mux.raw_from_bits(bits) {
+        super::signal::RawValue::Unsigned(v) => Some(v),
+        super::signal::RawValue::Signed(v) => u64::try_from(v).ok(),
+        // Float multiplexors are rejected at load.
+        _ => None,
+    }
+}
+
+/// A loaded DBC: messages with fast lookup by identifier.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Database {
+    source_name: String,
+    nodes: Vec<String>,
+    messages: Vec<Message>,
+    /// `(key, index into messages)` sorted by key; key = id | bit 31 if extended.
+    index: Vec<(u32, usize)>,
+}
+
+fn key(id: u32, extended: bool) -> u32 {
+    if extended { id | 1 << 31 } else { id }
+}
+
+impl Database {
+    /// Loads DBC text. `source_name` (usually the path) appears in errors.
+    ///
+    /// # Errors
+    /// A [`DbcError`] with the line of the first problem: a syntax error, or
+    /// one of the checks listed in [`DbcErrorKind`].
+    pub fn from_dbc_str(text: &str, source_name: &str) -> Result<Database, DbcError> {
+        // Some editors start the file with a byte order mark; the grammar does not.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let scan = Scan::new(text);
+        let dbc = can_dbc::Dbc::try_from(text).map_err(|e| {
+            DbcError {
+                source_name: source_name.to_string(),
+                line: None,
+                kind: DbcErrorKind::Syntax(String::new()),
+            }
+            .with_parse_error(text, &scan, &e)
+        })?;
+        Loader {
+            source_name,
+            scan: &scan,
+            dbc: &dbc,
+        }
+        .load()
+    }
+
+    /// Loads a DBC file's bytes, UTF-8 or (as many DBC editors write) CP1252.
+    ///
+    /// # Errors
+    /// [`DbcErrorKind::Encoding`], or as [`Database::from_dbc_str`].
+    pub fn from_dbc_bytes(bytes: &[u8], source_name: &str) -> Result<Database, DbcError> {
+        let text: Cow<'_, str> = match std::str::from_utf8(bytes) {
+            Ok(s) => Cow::Borrowed(s),
+            Err(_) => can_dbc::decode_cp1252(bytes).ok_or_else(|| DbcError {
+                source_name: source_name.to_string(),
+                line: None,
+                kind: DbcErrorKind::Encoding,
+            })?,
+        };
+        Self::from_dbc_str(&text, source_name)
+    }
+
+    /// The name the database was loaded under.
+    #[must_use]
+    pub fn source_name(&self) -> &str {
+        &self.source_name
+    }
+
+    /// Node names (`BU_`).
+    #[must_use]
+    pub fn nodes(&self) -> &[String] {
+        &self.nodes
+    }
+
+    /// All messages in DBC order.
+    #[must_use]
+    pub fn messages(&self) -> &[Message] {
+        &self.messages
+    }
+
+    /// The message with this identifier (binary search).
+    #[must_use]
+    #[inline]
+    pub fn message(&self, id: u32, extended: bool) -> Option<&Message> {
+        let k = key(id, extended);
+        self.index
+            .binary_search_by_key(&k, |&(k, _)| k)
+            .ok()
+            .map(|i| &self.messages[self.index[i].1])
+    }
+
+    /// A message by name.
+    #[must_use]
+    pub fn message_by_name(&self, name: &str) -> Option<&Message> {
+        self.messages.iter().find(|m| m.name == name)
+    }
+
+    /// Decodes a frame for display (the `inertiad decode` subcommand): the
+    /// message name and the active signals with their physical values
+    /// (value descriptions as their numbers; see [`Signal::label`]).
+    ///
+    /// # Errors
+    /// [`DecodeError::UnknownId`], [`DecodeError::NotDataFrame`] for remote
+    /// and error frames, [`DecodeError::TooShort`].
+    pub fn decode_frame(&self, frame: &CanFrame) -> Result<DecodedFrame<'_>, DecodeError> {
+        if matches!(frame.kind, FrameKind::Remote | FrameKind::Error) {
+            return Err(DecodeError::NotDataFrame);
+        }
+        let message = self
+            .message(frame.id, frame.extended)
+            .ok_or(DecodeError::UnknownId {
+                id: frame.id,
+                extended: frame.extended,
+            })?;
+        Ok((message.name(), message.decode(frame.data())?))
+    }
+}
+
+impl DbcError {
+    /// Fills line and message from a can-dbc error.
+    fn with_parse_error(mut self, text: &str, scan: &Scan, error: &can_dbc::DbcError) -> Self {
+        match error {
+            can_dbc::DbcError::Pest(pest) => {
+                // pest's position is only reachable through its Display
+                // (" --> line:col"); can-dbc does not re-export its types.
+                let shown = pest.to_string();
+                let position = shown
+                    .split_once("--> ")
+                    .and_then(|(_, rest)| rest.split_once(|c: char| c.is_whitespace()))
+                    .and_then(|(pos, _)| pos.split_once(':'));
+                if let Some((line, col)) = position {
+                    self.line = line.parse().ok();
+                    let expected = shown
+                        .lines()
+                        .find_map(|l| l.trim_start().strip_prefix("= "))
+                        .unwrap_or("unexpected input");
+                    self.kind = DbcErrorKind::Syntax(format!("column {col}: {expected}"));
+                } else {
+                    self.kind = DbcErrorKind::Syntax(shown);
+                }
+            }
+            other => {
+                self.line = locate_conversion_error(text, scan, other);
+                self.kind = DbcErrorKind::Syntax(other.to_string());
+            }
+        }
+        self
+    }
+}
+
+/// The line of a can-dbc error that carries no position (bad numbers, IDs
+/// out of range, ...). can-dbc converts statements in file order and stops
+/// at the first failure, so the shortest prefix of whole statements that
+/// fails with the same error ends at the offending line: binary search.
+fn locate_conversion_error(text: &str, scan: &Scan, error: &can_dbc::DbcError) -> Option<usize> {
+    let bounds = &scan.boundaries;
+    let prefix_end = |k: usize| bounds.get(k + 1).map_or(text.len(), |b| b.0);
+    let fails_same = |k: usize| matches!(can_dbc::Dbc::try_from(&text[..prefix_end(k)]), Err(ref e) if e == error);
+    let (mut lo, mut hi) = (0, bounds.len().checked_sub(1)?);
+    if !fails_same(hi) {
+        return None;
+    }
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if fails_same(mid) {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    Some(bounds[lo].1)
+}
+
+struct Loader<'a> {
+    source_name: &'a str,
+    scan: &'a Scan,
+    dbc: &'a can_dbc::Dbc,
+}
+
+fn numeric(v: NumericValue) -> f64 {
+    match v {
+        NumericValue::Uint(u) => u as f64,
+        NumericValue::Int(i) => i as f64,
+        NumericValue::Double(d) => d,
+    }
+}
+
+impl Loader<'_> {
+    fn err(&self, line: Option<usize>, kind: DbcErrorKind) -> DbcError {
+        DbcError {
+            source_name: self.source_name.to_string(),
+            line,
+            kind,
+        }
+    }
+
+    fn load(&self) -> Result<Database, DbcError> {
+        let mut messages = Vec::with_capacity(self.dbc.messages.len());
+        let mut by_key: HashMap<u32, (String, Option<usize>)> = HashMap::new();
+        let mut names = HashSet::new();
+        for (i, m) in self.dbc.messages.iter().enumerate() {
+            if m.name == INDEPENDENT_SIGNALS {
+                continue;
+            }
+            let scanned = self
+                .scan
+                .messages
+                .get(i)
+                .filter(|s| s.name == m.name)
+                .or_else(|| self.scan.messages.iter().find(|s| s.name == m.name));
+            let line = scanned.map(|s| s.line);
+            let message = self.message(m, scanned)?;
+            if !names.insert(message.name.clone()) {
+                return Err(self.err(
+                    line,
+                    DbcErrorKind::DuplicateMessageName {
+                        message: message.name,
+                    },
+                ));
+            }
+            let k = key(message.id, message.extended);
+            if let Some((first, _)) = by_key.get(&k) {
+                return Err(self.err(
+                    line,
+                    DbcErrorKind::DuplicateMessageId {
+                        message: message.name,
+                        first: first.clone(),
+                        id: message.id,
+                    },
+                ));
+            }
+            by_key.insert(k, (message.name.clone(), line));
+            messages.push(message);
+        }
+        let mut index: Vec<(u32, usize)> = messages
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (key(m.id, m.extended), i))
+            .collect();
+        index.sort_unstable();
+        Ok(Database {
+            source_name: self.source_name.to_string(),
+            nodes: self.dbc.nodes.iter().map(|n| n.0.clone()).collect(),
+            messages,
+            index,
+        })
+    }
+
+    fn message(
+        &self,
+        m: &can_dbc::Message,
+        scanned: Option<&ScannedMessage>,
+    ) -> Result<Message, DbcError> {
+        let line = scanned.map(|s| s.line);
+        // The ID as written: can-dbc has already truncated standard IDs to
+        // 16 bits and masked extended ones to 29.
+        let written = scanned.and_then(|s| s.id).unwrap_or(u64::from(m.id.raw()));
+        let (id, extended) = if written <= u64::from(u32::MAX) && written & DBC_EXTENDED_FLAG != 0 {
+            let id = written & !DBC_EXTENDED_FLAG;
+            if id > u64::from(EXTENDED_ID_MAX) {
+                return Err(self.err(
+                    line,
+                    DbcErrorKind::ExtendedIdTooLarge {
+                        message: m.name.clone(),
+                        id,
+                    },
+                ));
+            }
+            (id as u32, true)
+        } else {
+            if written > u64::from(STANDARD_ID_MAX) {
+                return Err(self.err(
+                    line,
+                    DbcErrorKind::StandardIdTooLarge {
+                        message: m.name.clone(),
+                        id: written,
+                    },
+                ));
+            }
+            (written as u32, false)
+        };
+        if m.size > 64 {
+            return Err(self.err(
+                line,
+                DbcErrorKind::MessageTooLong {
+                    message: m.name.clone(),
+                    size: m.size,
+                },
+            ));
+        }
+
+        let signal_line = |j: usize, name: &str| -> Option<usize> {
+            let s = scanned?;
+            s.signals
+                .get(j)
+                .filter(|(n, _)| n == name)
+                .or_else(|| s.signals.iter().find(|(n, _)| n == name))
+                .map(|(_, l)| *l)
+                .or(line)
+        };
+
+        let mut signals = Vec::with_capacity(m.signals.len());
+        let mut lines = Vec::with_capacity(m.signals.len());
+        let mut seen = HashSet::new();
+        for (j, s) in m.signals.iter().enumerate() {
+            let sline = signal_line(j, &s.name);
+            if !seen.insert(s.name.as_str()) {
+                return Err(self.err(
+                    sline,
+                    DbcErrorKind::DuplicateSignalName {
+                        message: m.name.clone(),
+                        signal: s.name.clone(),
+                    },
+                ));
+            }
+            signals.push(self.signal(m, s, sline, written)?);
+            lines.push(sline);
+        }
+
+        let multiplexor = self.check_multiplexing(m, &signals, &lines, written)?;
+        self.check_overlaps(&m.name, &signals, &lines)?;
+
+        let cycle_time_ms = match self.dbc.resolved_message_attribute(m.id, "GenMsgCycleTime") {
+            Some(AttributeValue::Uint(v)) => Some(*v as f64),
+            Some(AttributeValue::Int(v)) => Some(*v as f64),
+            Some(AttributeValue::Double(v)) => Some(*v),
+            _ => None,
+        }
+        .filter(|&t| t > 0.0);
+
+        Ok(Message {
+            name: m.name.clone(),
+            id,
+            extended,
+            // At most 64, checked above.
+            size: m.size as usize,
+            transmitter: m.transmitter.clone(),
+            comment: self.dbc.message_comment(m.id).map(str::to_string),
+            cycle_time_ms,
+            signals,
+            multiplexor,
+        })
+    }
+
+    fn signal(
+        &self,
+        m: &can_dbc::Message,
+        s: &can_dbc::Signal,
+        line: Option<usize>,
+        written_id: u64,
+    ) -> Result<Signal, DbcError> {
+        let names = || (m.name.clone(), s.name.clone());
+        if !(1..=64).contains(&s.size) {
+            let (message, signal) = names();
+            return Err(self.err(
+                line,
+                DbcErrorKind::SignalSize {
+                    message,
+                    signal,
+                    size: s.size,
+                },
+            ));
+        }
+        let value_type = match self.dbc.extended_value_type_for_signal(m.id, &s.name) {
+            Some(SignalExtendedValueType::IEEEfloat32Bit) => ValueType::Float32,
+            Some(SignalExtendedValueType::IEEEdouble64bit) => ValueType::Float64,
+            _ => match s.value_type {
+                can_dbc::ValueType::Signed => ValueType::Signed,
+                can_dbc::ValueType::Unsigned => ValueType::Unsigned,
+            },
+        };
+        let expected = match value_type {
+            ValueType::Float32 => 32,
+            ValueType::Float64 => 64,
+            _ => s.size,
+        };
+        if s.size != expected {
+            let valtype_line = self
+                .scan
+                .value_types
+                .iter()
+                .find(|r| r.id == Some(written_id) && r.signal == s.name)
+                .map(|r| r.line)
+                .or(line);
+            let (message, signal) = names();
+            return Err(self.err(
+                valtype_line,
+                DbcErrorKind::FloatSize {
+                    message,
+                    signal,
+                    size: s.size,
+                    expected,
+                },
+            ));
+        }
+        if !(s.factor.is_finite() && s.offset.is_finite()) {
+            let (message, signal) = names();
+            return Err(self.err(line, DbcErrorKind::NonFiniteScaling { message, signal }));
+        }
+        if s.factor == 0.0 {
+            let (message, signal) = names();
+            return Err(self.err(line, DbcErrorKind::ZeroFactor { message, signal }));
+        }
+        let (min, max) = (numeric(s.min), numeric(s.max));
+        // `[0|0]` means "no range", as in cantools.
+        let range = if min == 0.0 && max == 0.0 {
+            None
+        } else if min > max {
+            let (message, signal) = names();
+            return Err(self.err(
+                line,
+                DbcErrorKind::MinAboveMax {
+                    message,
+                    signal,
+                    min,
+                    max,
+                },
+            ));
+        } else {
+            Some((min, max))
+        };
+        let byte_order = match s.byte_order {
+            can_dbc::ByteOrder::LittleEndian => ByteOrder::LittleEndian,
+            can_dbc::ByteOrder::BigEndian => ByteOrder::BigEndian,
+        };
+        if Layout::new(s.start_bit, s.size, byte_order, m.size).is_none() {
+            let (message, signal) = names();
+            return Err(self.err(
+                line,
+                DbcErrorKind::SignalOutsideMessage {
+                    message,
+                    signal,
+                    start_bit: s.start_bit,
+                    size: s.size,
+                    order: u8::from(byte_order == ByteOrder::LittleEndian),
+                    bytes: m.size,
+                },
+            ));
+        }
+        let mut signal = Signal::basic(
+            &s.name,
+            s.start_bit,
+            s.size,
+            byte_order,
+            value_type,
+            s.factor,
+            s.offset,
+            range,
+            m.size,
+        )
+        .ok_or_else(|| {
+            let (message, signal) = names();
+            self.err(
+                line,
+                DbcErrorKind::SignalOutsideMessage {
+                    message,
+                    signal,
+                    start_bit: s.start_bit,
+                    size: s.size,
+                    order: u8::from(byte_order == ByteOrder::LittleEndian),
+                    bytes: m.size,
+                },
+            )
+        })?;
+        signal.unit = s.unit.clone();
+        signal.receivers = s.receivers.clone();
+        signal.comment = self.dbc.signal_comment(m.id, &s.name).map(str::to_string);
+        if let Some(descriptions) = self.dbc.value_descriptions_for_signal(m.id, &s.name) {
+            let mut table: Vec<(i64, String)> = Vec::with_capacity(descriptions.len());
+            // A later duplicate wins, as in cantools' dictionary.
+            for d in descriptions.iter().rev() {
+                if !table.iter().any(|(v, _)| *v == d.id) {
+                    table.push((d.id, d.description.clone()));
+                }
+            }
+            table.sort_unstable_by_key(|(v, _)| *v);
+            signal.value_descriptions = table;
+        }
+        signal.multiplex = match s.multiplexer_indicator {
+            MultiplexIndicator::Plain => Multiplex::Plain,
+            MultiplexIndicator::Multiplexor => Multiplex::Multiplexor,
+            MultiplexIndicator::MultiplexedSignal(k) => Multiplex::Multiplexed(k),
+            MultiplexIndicator::MultiplexorAndMultiplexedSignal(_) => {
+                let (message, signal) = names();
+                return Err(self.err(
+                    line,
+                    DbcErrorKind::Multiplexing {
+                        message,
+                        signal,
+                        reason: "multi-level multiplexing (mNM) is not supported",
+                    },
+                ));
+            }
+        };
+        Ok(signal)
+    }
+
+    /// Only simple multiplexing: at most one integer `M`, `mN` only with it,
+    /// and `SG_MUL_VAL_` only where it restates `mN`.
+    fn check_multiplexing(
+        &self,
+        m: &can_dbc::Message,
+        signals: &[Signal],
+        lines: &[Option<usize>],
+        written_id: u64,
+    ) -> Result<Option<usize>, DbcError> {
+        let fail = |i: usize, reason: &'static str| {
+            self.err(
+                lines[i],
+                DbcErrorKind::Multiplexing {
+                    message: m.name.clone(),
+                    signal: signals[i].name.clone(),
+                    reason,
+                },
+            )
+        };
+        let mut multiplexor = None;
+        for (i, s) in signals.iter().enumerate() {
+            if s.multiplex == Multiplex::Multiplexor {
+                if multiplexor.is_some() {
+                    return Err(fail(
+                        i,
+                        "a second multiplexor; only simple multiplexing is supported",
+                    ));
+                }
+                if matches!(s.value_type, ValueType::Float32 | ValueType::Float64) {
+                    return Err(fail(i, "a multiplexor must be an integer signal"));
+                }
+                multiplexor = Some(i);
+            }
+        }
+        if multiplexor.is_none() {
+            if let Some(i) = signals
+                .iter()
+                .position(|s| matches!(s.multiplex, Multiplex::Multiplexed(_)))
+            {
+                return Err(fail(
+                    i,
+                    "multiplexed signal in a message without multiplexor",
+                ));
+            }
+        }
+        for ext in self
+            .dbc
+            .extended_multiplex
+            .iter()
+            .filter(|e| e.message_id == m.id)
+        {
+            let target = signals.iter().position(|s| s.name == ext.signal_name);
+            let restates_simple = match (target, multiplexor) {
+                (Some(t), Some(mux)) => {
+                    signals[mux].name == ext.multiplexor_signal_name
+                        && matches!(ext.mappings.as_slice(),
+                            [one] if Multiplex::Multiplexed(one.min_value) == signals[t].multiplex
+                                && one.min_value == one.max_value)
+                }
+                _ => false,
+            };
+            if !restates_simple {
+                let line = self
+                    .scan
+                    .mux_values
+                    .iter()
+                    .find(|r| r.id == Some(written_id) && r.signal == ext.signal_name)
+                    .map(|r| r.line);
+                return Err(self.err(
+                    line,
+                    DbcErrorKind::Multiplexing {
+                        message: m.name.clone(),
+                        signal: ext.signal_name.clone(),
+                        reason: "extended multiplexing (SG_MUL_VAL_) is not supported",
+                    },
+                ));
+            }
+        }
+        Ok(multiplexor)
+    }
+
+    /// Signals that can be present together must not share bits (as
+    /// cantools' strict mode): plain ones with everything, multiplexed ones
+    /// with those of the same multiplexor value.
+    fn check_overlaps(
+        &self,
+        message: &str,
+        signals: &[Signal],
+        lines: &[Option<usize>],
+    ) -> Result<(), DbcError> {
+        let masks: Vec<[u64; 8]> = signals
+            .iter()
+            .map(|s| {
+                let mut mask = [0u64; 8];
+                for bit in s.layout.bits() {
+                    mask[bit / 64] |= 1 << (bit % 64);
+                }
+                mask
+            })
+            .collect();
+        for j in 0..signals.len() {
+            for i in 0..j {
+                let together = match (signals[i].multiplex, signals[j].multiplex) {
+                    (Multiplex::Multiplexed(a), Multiplex::Multiplexed(b)) => a == b,
+                    _ => true,
+                };
+                if together && masks[i].iter().zip(&masks[j]).any(|(a, b)| a & b != 0) {
+                    return Err(self.err(
+                        lines[j],
+                        DbcErrorKind::SignalsOverlap {
+                            message: message.to_string(),
+                            first: signals[i].name.clone(),
+                            second: signals[j].name.clone(),
+                        },
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = "VERSION \"\"\n\nNS_ :\n\nBS_:\n\nBU_: A B\n\n";
+
+    fn load(body: &str) -> Result<Database, DbcError> {
+        Database::from_dbc_str(&format!("{HEAD}{body}"), "t.dbc")
+    }
+
+    /// Line numbers below count from the first line of `body` (HEAD has 8).
+    fn fails_at(body: &str) -> (Option<usize>, DbcErrorKind) {
+        let e = load(body).expect_err("should be rejected");
+        (e.line.map(|l| l - 8), e.kind)
+    }
+
+    #[test]
+    fn loads_messages_signals_and_metadata() {
+        let db = load(
+            "BO_ 2566834709 Ext: 8 A\n SG_ Mux M : 0|8@1+ (1,0) [0|0] \"\" B\n \
+             SG_ X m1 : 8|16@1+ (0.5,0) [0|100] \"kg\" B\n SG_ Y m2 : 15|16@0- (1,0) [0|0] \"\" B\n\
+             BO_ 100 Std: 3 A\n SG_ F : 0|8@1+ (1,0) [0|0] \"\" B\n\n\
+             CM_ BO_ 2566834709 \"hello\";\nCM_ SG_ 2566834709 X \"x comment\";\n\
+             BA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 65535;\nBA_DEF_DEF_ \"GenMsgCycleTime\" 50;\n\
+             BA_ \"GenMsgCycleTime\" BO_ 100 10;\n\
+             VAL_ 2566834709 X 255 \"SNA\" 0 \"Zero\" ;\n",
+        )
+        .unwrap();
+        let ext = db.message(0x18FE_CA15, true).unwrap();
+        assert!(db.message(0x18FE_CA15, false).is_none());
+        assert_eq!(ext.name(), "Ext");
+        assert_eq!(ext.comment(), Some("hello"));
+        assert_eq!(ext.cycle_time_ms(), Some(50.0));
+        assert_eq!(ext.multiplexor().unwrap().name(), "Mux");
+        let x = ext.signal("X").unwrap();
+        assert_eq!(x.comment(), Some("x comment"));
+        assert_eq!(x.unit(), "kg");
+        assert_eq!(x.multiplex(), Multiplex::Multiplexed(1));
+        assert_eq!(
+            x.value_descriptions(),
+            &[(0, "Zero".into()), (255, "SNA".into())]
+        );
+        assert_eq!((x.minimum(), x.maximum()), (Some(0.0), Some(100.0)));
+        assert_eq!(ext.signal("Mux").unwrap().minimum(), None);
+        let std = db.message_by_name("Std").unwrap();
+        assert_eq!((std.id(), std.is_extended(), std.size()), (100, false, 3));
+        assert_eq!(std.cycle_time_ms(), Some(10.0));
+        assert_eq!(db.nodes(), &["A".to_string(), "B".to_string()]);
+
+        // Multiplexing: only the selected branch is decoded.
+        let decoded = ext.decode(&[1, 0x10, 0, 0, 0, 0, 0, 0]).unwrap();
+        assert_eq!(decoded, vec![("Mux", 1.0), ("X", 8.0)]);
+        let decoded = ext.decode(&[2, 0xFF, 0xFE, 0, 0, 0, 0, 0]).unwrap();
+        assert_eq!(decoded, vec![("Mux", 2.0), ("Y", -2.0)]);
+        assert_eq!(ext.decode(&[7; 8]).unwrap(), vec![("Mux", 7.0)]);
+        let mut out = [0.0; 3];
+        ext.decode_into(&[1, 0x10, 0, 0, 0, 0, 0, 0], &mut out)
+            .unwrap();
+        assert!(out[2].is_nan());
+        assert_eq!(
+            ext.decode(&[1; 7]),
+            Err(DecodeError::TooShort {
+                expected: 8,
+                actual: 7
+            })
+        );
+        assert_eq!(
+            ext.decode_into(&[1; 8], &mut [0.0; 2]),
+            Err(DecodeError::OutputTooSmall {
+                expected: 3,
+                actual: 2
+            })
+        );
+        let (bytes, report) = ext.encode(&[("Mux", 2.0), ("Y", -2.0)]).unwrap();
+        assert_eq!(bytes, [2, 0xFF, 0xFE, 0, 0, 0, 0, 0]);
+        assert!(!report.is_saturated());
+        let (bytes, report) = ext.encode(&[("Mux", 1.0), ("X", 101.0)]).unwrap();
+        assert_eq!(bytes, [1, 200, 0, 0, 0, 0, 0, 0]);
+        assert_eq!(report.saturated, vec![1]);
+        assert!(matches!(
+            ext.encode(&[("Mux", 1.0)]),
+            Err(EncodeError::MissingSignal { signal }) if signal == "X"
+        ));
+        assert!(matches!(
+            ext.encode(&[("Mux", 1.0), ("Nope", 1.0)]),
+            Err(EncodeError::UnknownSignal { .. })
+        ));
+        assert!(matches!(
+            ext.encode(&[("Mux", 1.0), ("X", f64::NAN)]),
+            Err(EncodeError::NotANumber { .. })
+        ));
+
+        let frame = CanFrame::classic(0x18FE_CA15, true, &[1, 0x10, 0, 0, 0, 0, 0, 0]).unwrap();
+        assert_eq!(
+            db.decode_frame(&frame),
+            Ok(("Ext", vec![("Mux", 1.0), ("X", 8.0)]))
+        );
+        let unknown = CanFrame::classic(0x18FE_CA15, false & true, &[]);
+        assert!(unknown.is_none(), "not a valid standard ID");
+        let unknown = CanFrame::classic(0x101, false, &[1, 2, 3]).unwrap();
+        assert_eq!(
+            db.decode_frame(&unknown),
+            Err(DecodeError::UnknownId {
+                id: 0x101,
+                extended: false
+            })
+        );
+        let remote = CanFrame::remote(100, false, 3).unwrap();
+        assert_eq!(db.decode_frame(&remote), Err(DecodeError::NotDataFrame));
+    }
+
+    #[test]
+    fn rejects_ids_that_can_dbc_lets_through() {
+        // 2048 = 0x800 without bit 31: can-dbc takes it as Standard(2048).
+        let (line, kind) = fails_at("BO_ 1 Ok: 8 A\n\nBO_ 2048 Big: 8 A\n");
+        assert_eq!(line, Some(3));
+        assert!(matches!(
+            kind,
+            DbcErrorKind::StandardIdTooLarge { id: 2048, .. }
+        ));
+        // 0x62CC033 without bit 31: can-dbc truncates it to Standard(49203).
+        let (line, kind) = fails_at("BO_ 103596083 Trunc: 8 A\n");
+        assert_eq!(line, Some(1));
+        assert!(matches!(
+            kind,
+            DbcErrorKind::StandardIdTooLarge {
+                id: 103_596_083,
+                ..
+            }
+        ));
+        // Bit 31 plus bits 29/30: can-dbc masks them away.
+        let (line, kind) = fails_at("BO_ 3758096385 Wide: 8 A\n");
+        assert_eq!(line, Some(1));
+        assert!(matches!(
+            kind,
+            DbcErrorKind::ExtendedIdTooLarge {
+                id: 0x6000_0001,
+                ..
+            }
+        ));
+        // Largest legal IDs load.
+        let db = load("BO_ 2047 S: 8 A\nBO_ 2684354559 E: 8 A\n").unwrap();
+        assert!(db.message(0x7FF, false).is_some());
+        assert!(db.message(0x1FFF_FFFF, true).is_some());
+        // The Vector pseudo-message is skipped.
+        let db = load("BO_ 3221225472 VECTOR__INDEPENDENT_SIG_MSG: 0 Vector__XXX\n SG_ Orphan : 0|8@1+ (1,0) [0|0] \"\" A\n").unwrap();
+        assert!(db.messages().is_empty());
+    }
+
+    #[test]
+    fn rejects_duplicates() {
+        let (line, kind) = fails_at("BO_ 100 A1: 8 A\nBO_ 100 A2: 8 A\n");
+        assert_eq!(line, Some(2));
+        assert!(matches!(
+            kind,
+            DbcErrorKind::DuplicateMessageId { id: 100, .. }
+        ));
+        // Same number, standard and extended: different frames.
+        assert!(load("BO_ 100 A1: 8 A\nBO_ 2147483748 A2: 8 A\n").is_ok());
+        let (line, kind) = fails_at("BO_ 100 A1: 8 A\nBO_ 101 A1: 8 A\n");
+        assert_eq!(line, Some(2));
+        assert!(matches!(kind, DbcErrorKind::DuplicateMessageName { .. }));
+        let (line, kind) = fails_at(
+            "BO_ 100 M: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" B\n SG_ S : 8|8@1+ (1,0) [0|0] \"\" B\n",
+        );
+        assert_eq!(line, Some(3));
+        assert!(matches!(kind, DbcErrorKind::DuplicateSignalName { .. }));
+    }
+
+    #[test]
+    fn rejects_bad_signals() {
+        let sig = |s: &str| {
+            fails_at(&format!(
+                "BO_ 100 M: 8 A\n SG_ Ok : 0|1@1+ (1,0) [0|0] \"\" B\n{s}\n"
+            ))
+        };
+        // Intel 60|5 reaches bit 64; Motorola 3|5 in byte 7 reaches byte 8.
+        let (line, kind) = sig(" SG_ S : 60|5@1+ (1,0) [0|0] \"\" B");
+        assert_eq!(line, Some(3));
+        assert!(matches!(kind, DbcErrorKind::SignalOutsideMessage { .. }));
+        let (_, kind) = sig(" SG_ S : 59|5@0+ (1,0) [0|0] \"\" B");
+        assert!(matches!(
+            kind,
+            DbcErrorKind::SignalOutsideMessage { order: 0, .. }
+        ));
+        assert!(load("BO_ 100 M: 8 A\n SG_ S : 63|8@0+ (1,0) [0|0] \"\" B\n").is_ok());
+        let (line, kind) = sig(" SG_ S : 8|8@1+ (0,0) [0|0] \"\" B");
+        assert_eq!(line, Some(3));
+        assert!(matches!(kind, DbcErrorKind::ZeroFactor { .. }));
+        let (_, kind) = sig(" SG_ S : 8|0@1+ (1,0) [0|0] \"\" B");
+        assert!(matches!(kind, DbcErrorKind::SignalSize { size: 0, .. }));
+        let (_, kind) = sig(" SG_ S : 8|8@1+ (1,0) [5|1] \"\" B");
+        assert!(matches!(kind, DbcErrorKind::MinAboveMax { .. }));
+        let (_, kind) = sig(" SG_ S : 8|8@1+ (1e999,0) [0|0] \"\" B");
+        assert!(matches!(kind, DbcErrorKind::NonFiniteScaling { .. }));
+        let (line, kind) = sig(" SG_ S : 0|8@1+ (1,0) [0|0] \"\" B");
+        assert_eq!(line, Some(3));
+        assert!(matches!(kind, DbcErrorKind::SignalsOverlap { .. }));
+        let (line, kind) = fails_at(
+            "BO_ 100 M: 8 A\n SG_ F : 0|16@1- (1,0) [0|0] \"\" B\n\nSIG_VALTYPE_ 100 F : 1;\n",
+        );
+        assert_eq!(line, Some(4));
+        assert!(matches!(
+            kind,
+            DbcErrorKind::FloatSize {
+                size: 16,
+                expected: 32,
+                ..
+            }
+        ));
+        let (_, kind) = fails_at("BO_ 100 M: 65 A\n");
+        assert!(matches!(
+            kind,
+            DbcErrorKind::MessageTooLong { size: 65, .. }
+        ));
+    }
+
+    #[test]
+    fn rejects_multiplexing_beyond_simple() {
+        let (line, kind) = fails_at(
+            "BO_ 100 M: 8 A\n SG_ S1 M : 0|8@1+ (1,0) [0|0] \"\" B\n SG_ S2 M : 8|8@1+ (1,0) [0|0] \"\" B\n",
+        );
+        assert_eq!(line, Some(3));
+        assert!(matches!(kind, DbcErrorKind::Multiplexing { .. }));
+        let (_, kind) = fails_at("BO_ 100 M: 8 A\n SG_ S1 m1 : 0|8@1+ (1,0) [0|0] \"\" B\n");
+        assert!(matches!(kind, DbcErrorKind::Multiplexing { .. }));
+        let (_, kind) = fails_at(
+            "BO_ 100 M: 8 A\n SG_ S1 M : 0|8@1+ (1,0) [0|0] \"\" B\n SG_ S2 m1M : 8|8@1+ (1,0) [0|0] \"\" B\n",
+        );
+        assert!(matches!(kind, DbcErrorKind::Multiplexing { .. }));
+        // Overlap between branches is fine, within a branch it is not.
+        let mux = "BO_ 100 M: 8 A\n SG_ S M : 0|8@1+ (1,0) [0|0] \"\" B\n \
+                   SG_ X m1 : 8|8@1+ (1,0) [0|0] \"\" B\n SG_ Y m2 : 8|8@1+ (1,0) [0|0] \"\" B\n";
+        assert!(load(mux).is_ok());
+        let (line, kind) = fails_at(&format!("{mux} SG_ Z m2 : 12|8@1+ (1,0) [0|0] \"\" B\n"));
+        assert_eq!(line, Some(5));
+        assert!(matches!(kind, DbcErrorKind::SignalsOverlap { .. }));
+        // SG_MUL_VAL_ restating mN is accepted; a range is not.
+        assert!(load(&format!("{mux}\nSG_MUL_VAL_ 100 X S 1-1;\n")).is_ok());
+        let (line, kind) = fails_at(&format!("{mux}\nSG_MUL_VAL_ 100 X S 1-3;\n"));
+        assert_eq!(line, Some(6));
+        assert!(matches!(kind, DbcErrorKind::Multiplexing { .. }));
+    }
+
+    #[test]
+    fn parse_errors_carry_a_line() {
+        // A pest syntax error: can-dbc gives the position.
+        let e = load("BO_ 100 M: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" B\nBO_ x\n").unwrap_err();
+        assert_eq!(e.line, Some(11));
+        assert!(matches!(e.kind, DbcErrorKind::Syntax(_)));
+        assert!(e.to_string().starts_with("t.dbc:11: syntax error"), "{e}");
+        // A conversion error without position (negative size): found by bisection.
+        let e = load("BO_ 100 M: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" B\n\nBO_ 200 N: -1 A\n")
+            .unwrap_err();
+        assert_eq!(e.line, Some(12), "{e}");
+        // An ID beyond u32.
+        let e = load("BO_ 100 M: 8 A\n\nBO_ 99999999999 N: 8 A\n").unwrap_err();
+        assert_eq!(e.line, Some(11), "{e}");
+        // A multi-line comment before the error does not shift the count.
+        let e = load("CM_ \"one\ntwo\nthree\";\nBO_ 2048 N: 8 A\n").unwrap_err();
+        assert_eq!(e.line, Some(12), "{e}");
+    }
+
+    #[test]
+    fn byte_order_mark_is_skipped() {
+        let db =
+            Database::from_dbc_str(&format!("\u{feff}{HEAD}BO_ 100 M: 8 A\n"), "t.dbc").unwrap();
+        assert_eq!(db.messages().len(), 1);
+    }
+
+    #[test]
+    fn cp1252_text_loads() {
+        let mut bytes =
+            format!("{HEAD}BO_ 100 M: 8 A\n SG_ T : 0|8@1+ (1,0) [0|0] \"").into_bytes();
+        bytes.push(0xB0); // degree sign in CP1252
+        bytes.extend_from_slice(b"C\" B\n");
+        let db = Database::from_dbc_bytes(&bytes, "t.dbc").unwrap();
+        assert_eq!(db.messages()[0].signals()[0].unit(), "\u{b0}C");
+    }
+}

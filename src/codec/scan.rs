@@ -1,0 +1,181 @@
+//! A light pre-scan of DBC text for what can-dbc does not keep: line numbers
+//! and the message IDs exactly as written (can-dbc truncates standard IDs to
+//! 16 bits and masks extended ones to 29 bits before we could check them).
+//!
+//! It follows the can-dbc grammar only as far as needed: statements start at
+//! the beginning of a line outside a quoted string (`\"` escapes a quote, `//`
+//! starts a comment), and the keywords of interest are `BO_`, `SG_`,
+//! `SIG_VALTYPE_` and `SG_MUL_VAL_`.
+
+/// One `BO_` statement.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct ScannedMessage {
+    /// 1-based line of the `BO_`.
+    pub line: usize,
+    /// The ID as written, if it is a number that fits in `u64`.
+    pub id: Option<u64>,
+    /// Message name as written.
+    pub name: String,
+    /// `(name, line)` of each `SG_` that follows.
+    pub signals: Vec<(String, usize)>,
+}
+
+/// A statement that refers to a signal: `SIG_VALTYPE_` or `SG_MUL_VAL_`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct ScannedRef {
+    /// The message ID as written.
+    pub id: Option<u64>,
+    /// Signal name.
+    pub signal: String,
+    /// 1-based line.
+    pub line: usize,
+}
+
+/// What the pre-scan found.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Scan {
+    /// `(byte offset, 1-based line)` of every line that starts outside a
+    /// quoted string: the points where a prefix of the text is still a
+    /// sequence of whole statements.
+    pub boundaries: Vec<(usize, usize)>,
+    /// Every `BO_` statement, in file order.
+    pub messages: Vec<ScannedMessage>,
+    /// Every `SIG_VALTYPE_` statement.
+    pub value_types: Vec<ScannedRef>,
+    /// Every `SG_MUL_VAL_` statement.
+    pub mux_values: Vec<ScannedRef>,
+}
+
+impl Scan {
+    /// Scans `text`.
+    pub(crate) fn new(text: &str) -> Self {
+        let mut scan = Scan::default();
+        let mut in_string = false;
+        let mut offset = 0;
+        for (index, raw_line) in text.split_inclusive('\n').enumerate() {
+            let line_no = index + 1;
+            if !in_string {
+                scan.boundaries.push((offset, line_no));
+                scan.statement(raw_line, line_no);
+            }
+            in_string = string_state_after(raw_line, in_string);
+            offset += raw_line.len();
+        }
+        scan
+    }
+
+    fn statement(&mut self, line: &str, line_no: usize) {
+        let rest = line.trim_start();
+        if let Some(args) = keyword(rest, "BO_") {
+            let (id, args) = token(args);
+            let (name, _) = token(args);
+            self.messages.push(ScannedMessage {
+                line: line_no,
+                id: id.parse().ok(),
+                name: name.to_string(),
+                signals: Vec::new(),
+            });
+        } else if let Some(args) = keyword(rest, "SG_") {
+            let (name, _) = token(args);
+            if let Some(message) = self.messages.last_mut() {
+                message.signals.push((name.to_string(), line_no));
+            }
+        } else if let Some(args) = keyword(rest, "SIG_VALTYPE_") {
+            self.value_types.push(signal_ref(args, line_no));
+        } else if let Some(args) = keyword(rest, "SG_MUL_VAL_") {
+            self.mux_values.push(signal_ref(args, line_no));
+        }
+    }
+
+    /// The 1-based line of the boundary at or before byte `offset`.
+    #[cfg(test)]
+    pub(crate) fn line_of_offset(&self, offset: usize) -> Option<usize> {
+        let i = self.boundaries.partition_point(|&(o, _)| o <= offset);
+        i.checked_sub(1).map(|i| self.boundaries[i].1)
+    }
+}
+
+fn signal_ref(args: &str, line: usize) -> ScannedRef {
+    let (id, args) = token(args);
+    let (signal, _) = token(args);
+    ScannedRef {
+        id: id.parse().ok(),
+        signal: signal.to_string(),
+        line,
+    }
+}
+
+/// `rest` without `word` when it starts with `word` followed by whitespace.
+fn keyword<'a>(rest: &'a str, word: &str) -> Option<&'a str> {
+    let after = rest.strip_prefix(word)?;
+    after
+        .starts_with([' ', '\t'])
+        .then(|| after.trim_start_matches([' ', '\t']))
+}
+
+/// The next identifier-like token (`[A-Za-z0-9_]+`) and what follows it.
+fn token(s: &str) -> (&str, &str) {
+    let s = s.trim_start_matches([' ', '\t']);
+    let end = s
+        .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .unwrap_or(s.len());
+    (&s[..end], &s[end..])
+}
+
+/// Whether a quoted string is still open after `line`, given the state before.
+fn string_state_after(line: &str, mut in_string: bool) -> bool {
+    let bytes = line.as_bytes();
+    let mut i = 0;
+    while i < bytes.len() {
+        let b = bytes[i];
+        if in_string {
+            if b == b'\\' && bytes.get(i + 1) == Some(&b'"') {
+                i += 1; // an escaped quote does not close the string
+            } else if b == b'"' {
+                in_string = false;
+            }
+        } else if b == b'"' {
+            in_string = true;
+        } else if b == b'/' && bytes.get(i + 1) == Some(&b'/') {
+            break; // a line comment hides the rest of the line
+        }
+        i += 1;
+    }
+    in_string
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_messages_signals_and_refs_with_lines() {
+        let text = "VERSION \"\"\n\nBO_ 2048 Foo: 8 X\n SG_ A : 0|8@1+ (1,0) [0|0] \"\" X\n\
+                    CM_ SG_ 2048 A \"multi\nBO_ 1 Fake: 8 X\nline\";\n\
+                    BO_ 4294967296 Bar: 8 X\nSIG_VALTYPE_ 2048 A : 1;\nSG_MUL_VAL_ 5 B M 1-1;\n";
+        let scan = Scan::new(text);
+        assert_eq!(
+            scan.messages.len(),
+            2,
+            "BO_ inside a string is not a statement"
+        );
+        assert_eq!(scan.messages[0].id, Some(2048));
+        assert_eq!(scan.messages[0].name, "Foo");
+        assert_eq!(scan.messages[0].line, 3);
+        assert_eq!(scan.messages[0].signals, vec![("A".to_string(), 4)]);
+        assert_eq!(scan.messages[1].id, Some(4_294_967_296));
+        assert_eq!(scan.messages[1].line, 8);
+        assert_eq!(scan.value_types[0].line, 9);
+        assert_eq!(scan.value_types[0].signal, "A");
+        assert_eq!(scan.mux_values[0].id, Some(5));
+        assert_eq!(scan.line_of_offset(text.find("line\"").unwrap()), Some(5));
+    }
+
+    #[test]
+    fn escaped_quotes_and_comments() {
+        assert!(string_state_after("CM_ \"a \\\" b", false));
+        assert!(!string_state_after("CM_ \"a \\\" b\";", false));
+        assert!(!string_state_after("// \"", false));
+        assert!(!string_state_after("end\" // x", true));
+    }
+}
