@@ -1,0 +1,758 @@
+//! Integration tests of the DBC codec.
+//!
+//! * The project DBC files load in cantools (strict, no warnings) and in our
+//!   loader, and say what DESIGN.md section 4 promises.
+//! * Differential test against cantools: `tests/data/codec/fixtures.txt` was
+//!   made by `tools/codec_fixtures.py` (seed 1, 8000 decode + 4000 encode
+//!   cases, cantools 45.1.0, Python 3.11.7) from
+//!   `tests/data/codec/differential.dbc`; every line is replayed through our
+//!   codec and must agree bit for bit: decoded doubles identical (NaN equal
+//!   to NaN), encoded bytes identical, and the same signals reported as
+//!   saturated. A second test runs the generator afresh with another seed
+//!   against whatever cantools is installed.
+//! * No panics on any input (property tests).
+//!
+//! The tests that run Python fail, with a message saying what to install,
+//! when `python3` or cantools is missing: CI installs cantools.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use inertiad::codec::{
+    ByteOrder, Database, DbcErrorKind, DecodeError, EncodeError, Message, Multiplex, ValueType,
+};
+use inertiad::frame::CanFrame;
+use proptest::prelude::*;
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+fn load(path: &str) -> Database {
+    let bytes = std::fs::read(repo(path)).unwrap_or_else(|e| panic!("{path}: {e}"));
+    Database::from_dbc_bytes(&bytes, path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Runs `python3 args...` in the repository; panics with a clear message
+/// when Python or cantools is missing, returns (success, stdout + stderr).
+fn python(args: &[&str]) -> (bool, String) {
+    let out = Command::new("python3")
+        .args(args)
+        .current_dir(repo(""))
+        .output()
+        .unwrap_or_else(|e| {
+            panic!(
+                "cannot run python3 ({e}); install Python 3 and `python3 -m pip install cantools`"
+            )
+        });
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    if out.status.code() == Some(2) && text.contains("not installed") {
+        panic!("cantools is missing: {text}");
+    }
+    (out.status.success(), text)
+}
+
+// ---------------------------------------------------------------------------
+// Project DBC files.
+
+#[test]
+fn project_dbcs_pass_cantools_strict_without_warnings() {
+    let (ok, text) = python(&[
+        "tools/check_dbc.py",
+        "dbc/reference_vehicle.dbc",
+        "dbc/inertiad.dbc",
+        "tests/data/codec/differential.dbc",
+    ]);
+    assert!(ok, "tools/check_dbc.py failed:\n{text}");
+}
+
+/// (message, signal, unit, max resolution, must cover [lo, hi], signed).
+type Contract = (&'static str, &'static str, &'static str, f64, f64, f64);
+
+fn check_contract(db: &Database, rows: &[Contract]) {
+    for &(msg, sig, unit, resolution, lo, hi) in rows {
+        let m = db
+            .message_by_name(msg)
+            .unwrap_or_else(|| panic!("no {msg}"));
+        let s = m.signal(sig).unwrap_or_else(|| panic!("no {msg}.{sig}"));
+        assert_eq!(s.unit(), unit, "{sig} unit");
+        assert!(s.factor().abs() <= resolution + 1e-12, "{sig} resolution");
+        let (min, max) = (s.minimum().unwrap(), s.maximum().unwrap());
+        assert!(
+            min <= lo && max >= hi,
+            "{sig} range [{min}, {max}] must cover [{lo}, {hi}]"
+        );
+        // The raw type must hold the whole DBC range.
+        let (raw_lo, raw_hi) = match s.value_type() {
+            ValueType::Signed => (
+                -(2f64.powi(i32::from(s.size()) - 1)),
+                2f64.powi(i32::from(s.size()) - 1) - 1.0,
+            ),
+            _ => (0.0, 2f64.powi(i32::from(s.size())) - 1.0),
+        };
+        let phys = [
+            raw_lo * s.factor() + s.offset(),
+            raw_hi * s.factor() + s.offset(),
+        ];
+        assert!(
+            phys[0].min(phys[1]) <= min + 1e-9 && phys[0].max(phys[1]) >= max - 1e-9,
+            "{sig}: raw range {phys:?} does not hold [{min}, {max}]"
+        );
+        assert!(
+            s.comment().is_some_and(|c| !c.is_empty()),
+            "{sig} needs a comment"
+        );
+    }
+    for m in db.messages() {
+        assert!(
+            !m.is_extended() && m.size() == 8,
+            "{}: classic 8-byte frame",
+            m.name()
+        );
+        assert!(m.comment().is_some(), "{} needs a comment", m.name());
+        assert!(
+            m.cycle_time_ms().is_some(),
+            "{} needs GenMsgCycleTime",
+            m.name()
+        );
+    }
+}
+
+#[test]
+fn reference_vehicle_dbc_matches_the_contract() {
+    let db = load("dbc/reference_vehicle.dbc");
+    let rows: Vec<Contract> = ["FL", "FR", "RL", "RR"]
+        .iter()
+        .map(|c| {
+            let name: &'static str = Box::leak(format!("SuspDisp{c}").into_boxed_str());
+            ("SUSP_Displacement", name, "mm", 0.01, -150.0, 150.0)
+        })
+        .chain([
+            ("SUSP_Displacement", "SuspAliveCounter", "", 1.0, 0.0, 15.0),
+            ("IMU_Accel", "AccelLong", "m/s^2", 0.001, -20.0, 20.0),
+            ("IMU_Accel", "AccelLat", "m/s^2", 0.001, -20.0, 20.0),
+            ("IMU_Accel", "AccelVert", "m/s^2", 0.001, -10.0, 30.0),
+            ("IMU_Accel", "ImuAliveCounter", "", 1.0, 0.0, 15.0),
+            ("VEH_Status", "VehSpeed", "km/h", 0.1, 0.0, 300.0),
+            ("VEH_Status", "DoorOpen", "", 1.0, 0.0, 1.0),
+        ])
+        .collect();
+    check_contract(&db, &rows);
+    let ids: Vec<(&str, u32, f64)> = db
+        .messages()
+        .iter()
+        .map(|m| (m.name(), m.id(), m.cycle_time_ms().unwrap()))
+        .collect();
+    assert_eq!(
+        ids,
+        [
+            ("SUSP_Displacement", 0x200, 10.0),
+            ("IMU_Accel", 0x210, 10.0),
+            ("VEH_Status", 0x300, 100.0)
+        ]
+    );
+    let imu = db.message_by_name("IMU_Accel").unwrap();
+    assert!(
+        imu.signals()
+            .iter()
+            .all(|s| s.byte_order() == ByteOrder::BigEndian)
+    );
+    let susp = db.message_by_name("SUSP_Displacement").unwrap();
+    assert_eq!(susp.signal("SuspAliveCounter").unwrap().size(), 4);
+    assert_eq!(imu.signal("ImuAliveCounter").unwrap().size(), 4);
+    let door = db
+        .message_by_name("VEH_Status")
+        .unwrap()
+        .signal("DoorOpen")
+        .unwrap();
+    assert_eq!(door.value_description(0), Some("Closed"));
+    assert_eq!(door.value_description(1), Some("Open"));
+
+    // A worked frame: +12.34 mm FL, -0.01 FR, 150 RL, -150 RR, counter 9.
+    let (bytes, report) = susp
+        .encode(&[
+            ("SuspDispFL", 12.34),
+            ("SuspDispFR", -0.01),
+            ("SuspDispRL", 150.0),
+            ("SuspDispRR", -150.0),
+            ("SuspAliveCounter", 9.0),
+        ])
+        .unwrap();
+    assert!(!report.is_saturated());
+    let decoded = susp.decode(&bytes).unwrap();
+    let expect = [12.34, -0.01, 150.0, -150.0, 9.0];
+    for ((_, v), e) in decoded.iter().zip(expect) {
+        assert!((v - e).abs() < 1e-9, "{decoded:?}");
+    }
+    // Motorola: AccelVert 9.81 = raw 9810 = 0x2652 in bytes 4..=5, big-endian.
+    let (bytes, _) = imu
+        .encode(&[
+            ("AccelLong", 0.0),
+            ("AccelLat", -0.001),
+            ("AccelVert", 9.81),
+            ("ImuAliveCounter", 0xA as f64),
+        ])
+        .unwrap();
+    assert_eq!(bytes, [0x00, 0x00, 0xFF, 0xFF, 0x26, 0x52, 0xA0, 0x00]);
+}
+
+#[test]
+fn inertiad_dbc_matches_the_contract() {
+    let db = load("dbc/inertiad.dbc");
+    let kg_m2 = "kg.m^2";
+    let rows: Vec<Contract> = vec![
+        ("VIPE_Mass", "VehicleMass", "kg", 0.1, 0.0, 6000.0),
+        ("VIPE_Mass", "PayloadMass", "kg", 0.1, -100.0, 2000.0),
+        ("VIPE_Mass", "EstimateState", "", 1.0, 0.0, 4.0),
+        ("VIPE_Mass", "AliveCounter", "", 1.0, 0.0, 15.0),
+        ("VIPE_Cog", "CogX", "m", 0.001, 0.0, 4.0),
+        ("VIPE_Cog", "CogY", "m", 0.001, -0.5, 0.5),
+        ("VIPE_Cog", "CogZ", "m", 0.001, 0.0, 2.0),
+        ("VIPE_Inertia", "InertiaXX", kg_m2, 1.0, 0.0, 20000.0),
+        ("VIPE_Inertia", "InertiaYY", kg_m2, 1.0, 0.0, 20000.0),
+        ("VIPE_Inertia", "InertiaZZ", kg_m2, 1.0, 0.0, 20000.0),
+        ("VIPE_Occupancy", "MassDriver", "kg", 1.0, 0.0, 200.0),
+        (
+            "VIPE_Occupancy",
+            "MassFrontPassenger",
+            "kg",
+            1.0,
+            0.0,
+            200.0,
+        ),
+        ("VIPE_Occupancy", "MassRearLeft", "kg", 1.0, 0.0, 200.0),
+        ("VIPE_Occupancy", "MassRearCenter", "kg", 1.0, 0.0, 200.0),
+        ("VIPE_Occupancy", "MassRearRight", "kg", 1.0, 0.0, 200.0),
+        ("VIPE_Occupancy", "MassLuggage", "kg", 1.0, 0.0, 1000.0),
+        (
+            "VIPE_Uncertainty",
+            "SigmaVehicleMass",
+            "kg",
+            1.0,
+            0.0,
+            500.0,
+        ),
+        ("VIPE_Uncertainty", "SigmaCogX", "m", 0.001, 0.0, 0.5),
+        ("VIPE_Uncertainty", "SigmaCogY", "m", 0.001, 0.0, 0.5),
+        ("VIPE_Uncertainty", "SigmaCogZ", "m", 0.001, 0.0, 0.5),
+        (
+            "VIPE_Uncertainty",
+            "SigmaInertiaXX",
+            kg_m2,
+            10.0,
+            0.0,
+            5000.0,
+        ),
+        (
+            "VIPE_Uncertainty",
+            "SigmaInertiaYY",
+            kg_m2,
+            10.0,
+            0.0,
+            5000.0,
+        ),
+        (
+            "VIPE_Uncertainty",
+            "SigmaInertiaZZ",
+            kg_m2,
+            10.0,
+            0.0,
+            5000.0,
+        ),
+    ];
+    check_contract(&db, &rows);
+    let ids: Vec<(&str, u32)> = db.messages().iter().map(|m| (m.name(), m.id())).collect();
+    assert_eq!(
+        ids,
+        [
+            ("VIPE_Mass", 0x6A0),
+            ("VIPE_Cog", 0x6A1),
+            ("VIPE_Inertia", 0x6A2),
+            ("VIPE_Occupancy", 0x6A3),
+            ("VIPE_Uncertainty", 0x6A4)
+        ]
+    );
+    let mass = db.message_by_name("VIPE_Mass").unwrap();
+    assert!(mass.signal("PayloadMass").unwrap().value_type() == ValueType::Signed);
+    assert!(
+        db.message_by_name("VIPE_Cog")
+            .unwrap()
+            .signal("CogY")
+            .unwrap()
+            .value_type()
+            == ValueType::Signed
+    );
+    let state = mass.signal("EstimateState").unwrap();
+    let labels: Vec<&str> = (0..5)
+        .map(|v| state.value_description(v).unwrap())
+        .collect();
+    assert_eq!(labels, ["INIT", "CONVERGING", "VALID", "DEGRADED", "FAULT"]);
+
+    // Saturation instead of wrapping: 7000 kg is sent as 6500 and reported.
+    let values = [7000.0, -3.5, 2.0, 1.0];
+    let (frame, report) = mass.encode_frame(&values).unwrap();
+    assert_eq!(report.saturated, [0]);
+    assert_eq!(frame.id, 0x6A0);
+    let decoded = mass.decode(frame.data()).unwrap();
+    assert_eq!(decoded[0], ("VehicleMass", 6500.0));
+    assert_eq!(decoded[1], ("PayloadMass", -3.5));
+    assert_eq!(state.label(decoded[2].1), Some("VALID"));
+}
+
+// ---------------------------------------------------------------------------
+// Differential test against cantools.
+
+/// A value token of the fixture file: `-` (absent), a Python int, or a
+/// Python float repr. Ints become the correctly rounded double, as Python's
+/// `float(int)` would give.
+fn value(token: &str) -> Option<f64> {
+    if token == "-" {
+        return None;
+    }
+    if token.contains(['.', 'e', 'n', 'i']) {
+        Some(
+            token
+                .parse()
+                .unwrap_or_else(|_| panic!("bad float {token}")),
+        )
+    } else {
+        Some(
+            token
+                .parse::<i128>()
+                .unwrap_or_else(|_| panic!("bad int {token}")) as f64,
+        )
+    }
+}
+
+fn hex(s: &str) -> Vec<u8> {
+    (0..s.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap())
+        .collect()
+}
+
+fn same(a: f64, b: f64) -> bool {
+    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+}
+
+#[derive(Debug, Default)]
+struct Tally {
+    decoded: usize,
+    undecodable_mux: usize,
+    short: usize,
+    encoded: usize,
+    saturated: usize,
+    values: usize,
+}
+
+/// Replays every fixture line; panics listing the first mismatches.
+fn check_fixtures(db: &Database, text: &str) -> Tally {
+    let mut order: HashMap<&str, Vec<usize>> = HashMap::new();
+    let mut tally = Tally::default();
+    let mut failures = Vec::new();
+    let mut out = vec![0.0; 64];
+    for (n, line) in text.lines().enumerate() {
+        let line_no = n + 1;
+        let mut fields = line.split(' ');
+        let kind = fields.next().unwrap_or("");
+        if kind.starts_with('#') || kind.is_empty() {
+            continue;
+        }
+        let name = fields.next().expect("message name");
+        let msg: &Message = db
+            .message_by_name(name)
+            .unwrap_or_else(|| panic!("line {line_no}: no message {name} in our database"));
+        if kind == "S" {
+            // Map the file's signal order (cantools') to ours.
+            let idx = fields
+                .map(|s| {
+                    msg.signal_index(s)
+                        .unwrap_or_else(|| panic!("no signal {s}"))
+                })
+                .collect::<Vec<_>>();
+            assert_eq!(idx.len(), msg.signals().len(), "{name}: signal count");
+            order.insert(name, idx);
+            continue;
+        }
+        let idx = &order[name];
+        let data = hex(fields.next().expect("hex"));
+        let mut fail = |what: String| failures.push(format!("line {line_no} ({name}): {what}"));
+        match kind {
+            "D" | "X" => {
+                let expected: Vec<Option<f64>> = fields.map(value).collect();
+                msg.decode_into(&data, &mut out).unwrap();
+                let selector = msg.selector(&data).unwrap();
+                for (k, exp) in expected.iter().enumerate() {
+                    let i = idx[k];
+                    let sig = &msg.signals()[i];
+                    let ours = sig.is_active(selector).then_some(out[i]);
+                    match (exp, ours) {
+                        (Some(e), Some(o)) if same(*e, o) => tally.values += 1,
+                        (None, None) => {}
+                        _ => fail(format!("{}: cantools {exp:?}, ours {ours:?}", sig.name())),
+                    }
+                    // The single-signal path must agree with the message path.
+                    if let Some(o) = ours {
+                        if !same(sig.decode(&data).unwrap(), o) {
+                            fail(format!("{}: Signal::decode differs", sig.name()));
+                        }
+                    }
+                }
+                if kind == "D" {
+                    tally.decoded += 1;
+                } else {
+                    tally.undecodable_mux += 1;
+                }
+            }
+            "T" => {
+                let err = msg.decode_into(&data, &mut out);
+                if err
+                    != Err(DecodeError::TooShort {
+                        expected: msg.size(),
+                        actual: data.len(),
+                    })
+                {
+                    fail(format!("short frame gave {err:?}"));
+                }
+                tally.short += 1;
+            }
+            "E" => {
+                let sat_field = fields.next().expect("saturated list");
+                let mut expected_sat: Vec<&str> = if sat_field == "-" {
+                    Vec::new()
+                } else {
+                    sat_field.split(',').collect()
+                };
+                let mut values = vec![f64::NAN; msg.signals().len()];
+                for (k, tok) in fields.enumerate() {
+                    if let Some(v) = value(tok) {
+                        values[idx[k]] = v;
+                    }
+                }
+                let mut bytes = vec![0xA5u8; msg.size()];
+                match msg.encode_into(&values, &mut bytes) {
+                    Ok(report) => {
+                        if bytes != data {
+                            fail(format!(
+                                "bytes: cantools {}, ours {}",
+                                hex_str(&data),
+                                hex_str(&bytes)
+                            ));
+                        }
+                        let mut ours: Vec<&str> = report
+                            .saturated
+                            .iter()
+                            .map(|&i| msg.signals()[i].name())
+                            .collect();
+                        ours.sort_unstable();
+                        expected_sat.sort_unstable();
+                        if ours != expected_sat {
+                            fail(format!(
+                                "saturated: expected {expected_sat:?}, ours {ours:?}"
+                            ));
+                        }
+                        tally.saturated += usize::from(!ours.is_empty());
+                    }
+                    Err(e) => fail(format!("encode error {e}")),
+                }
+                tally.encoded += 1;
+            }
+            other => panic!("line {line_no}: unknown record {other}"),
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} mismatches against cantools, first ones:\n{}",
+        failures.len(),
+        failures[..failures.len().min(25)].join("\n")
+    );
+    tally
+}
+
+fn hex_str(b: &[u8]) -> String {
+    b.iter().map(|x| format!("{x:02x}")).collect()
+}
+
+#[test]
+fn differential_fixtures_match_cantools() {
+    let db = load("tests/data/codec/differential.dbc");
+    let text = std::fs::read_to_string(repo("tests/data/codec/fixtures.txt")).unwrap();
+    let tally = check_fixtures(&db, &text);
+    eprintln!("{tally:?}");
+    assert!(tally.decoded + tally.undecodable_mux >= 8000, "{tally:?}");
+    assert!(tally.encoded >= 4000 && tally.saturated > 100, "{tally:?}");
+    assert!(tally.undecodable_mux > 0 && tally.short > 0, "{tally:?}");
+}
+
+#[test]
+fn differential_against_installed_cantools() {
+    // Fresh cases from the installed cantools, with another seed than the
+    // committed fixtures (override with INERTIAD_FIXTURE_SEED).
+    let seed = std::env::var("INERTIAD_FIXTURE_SEED").unwrap_or_else(|_| "20260613".into());
+    let dir = std::env::temp_dir().join(format!("inertiad-codec-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("fixtures.txt");
+    let out_str = out.to_str().unwrap();
+    let (ok, text) = python(&[
+        "tools/codec_fixtures.py",
+        "--decode",
+        "700",
+        "--encode",
+        "350",
+        "--seed",
+        &seed,
+        "--out",
+        out_str,
+    ]);
+    assert!(ok, "tools/codec_fixtures.py failed:\n{text}");
+    let fixtures = std::fs::read_to_string(&out).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let db = load("tests/data/codec/differential.dbc");
+    let tally = check_fixtures(&db, &fixtures);
+    eprintln!("seed {seed}: {tally:?}; {}", text.trim());
+    assert!(tally.decoded >= 600 && tally.encoded == 350, "{tally:?}");
+}
+
+#[test]
+fn differential_dbc_loads_with_everything_it_is_meant_to_cover() {
+    let db = load("tests/data/codec/differential.dbc");
+    let signals: Vec<_> = db.messages().iter().flat_map(|m| m.signals()).collect();
+    for order in [ByteOrder::LittleEndian, ByteOrder::BigEndian] {
+        let mut sizes: Vec<u8> = signals
+            .iter()
+            .filter(|s| s.byte_order() == order && s.factor() == 1.0)
+            .filter(|s| matches!(s.value_type(), ValueType::Signed | ValueType::Unsigned))
+            .map(|s| s.size())
+            .collect();
+        sizes.sort_unstable();
+        sizes.dedup();
+        assert_eq!(sizes, (1..=64).collect::<Vec<u8>>(), "{order:?} sizes");
+    }
+    assert!(signals.iter().any(|s| s.value_type() == ValueType::Float32));
+    assert!(signals.iter().any(|s| s.value_type() == ValueType::Float64));
+    assert!(signals.iter().any(|s| s.factor() < 0.0));
+    assert!(signals.iter().any(|s| s.offset() != 0.0));
+    assert!(signals.iter().any(|s| !s.value_descriptions().is_empty()));
+    assert!(
+        signals
+            .iter()
+            .any(|s| s.multiplex() == Multiplex::Multiplexor)
+    );
+    assert!(signals.iter().any(|s| s.minimum().is_some()));
+    assert!(db.messages().iter().any(|m| m.is_extended()));
+    assert!(
+        db.messages()
+            .iter()
+            .any(|m| m.size() == 64 && m.is_extended())
+    );
+    // Standard and extended 0x123 are different frames.
+    assert_eq!(db.message(0x123, false).unwrap().name(), "STD_123");
+    assert_eq!(db.message(0x123, true).unwrap().name(), "EXT_LOW");
+}
+
+#[test]
+fn decode_frame_for_the_cli() {
+    let db = load("tests/data/codec/differential.dbc");
+    let m = db.message_by_name("EXT_J1939").unwrap();
+    let (bytes, _) = m
+        .encode(&[("EngSpeed", 1500.0), ("EngTorque", 25.0)])
+        .unwrap();
+    let frame = CanFrame::classic(0x18FE_CA15, true, &bytes).unwrap();
+    let (name, signals) = db.decode_frame(&frame).unwrap();
+    assert_eq!(name, "EXT_J1939");
+    assert_eq!(signals, [("EngSpeed", 1500.0), ("EngTorque", 25.0)]);
+    // FD frame of 64 bytes.
+    let fd = db.message_by_name("FD64_EXT").unwrap();
+    let values = vec![2.0; fd.signals().len()];
+    let (frame, report) = fd.encode_frame(&values).unwrap();
+    assert!(frame.is_fd() && frame.len() == 64 && frame.extended && !report.is_saturated());
+    let (_, signals) = db.decode_frame(&frame).unwrap();
+    assert!(signals.iter().all(|&(_, v)| v == 2.0), "{signals:?}");
+    // A 32-byte FD message; a 12-byte payload is too short.
+    let short = CanFrame::new(
+        0x125,
+        false,
+        &[0; 12],
+        inertiad::frame::FrameKind::Fd {
+            brs: true,
+            esi: false,
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        db.decode_frame(&short),
+        Err(DecodeError::TooShort {
+            expected: 32,
+            actual: 12
+        })
+    );
+}
+
+#[test]
+fn loader_errors_name_file_and_line() {
+    let text = std::fs::read_to_string(repo("dbc/inertiad.dbc")).unwrap();
+    // Make VIPE_Cog's CogY reach past the end of the frame.
+    let broken = text.replace(
+        "SG_ CogY : 16|16@1- (0.001,0)",
+        "SG_ CogY : 56|16@1- (0.001,0)",
+    );
+    let line = broken.lines().position(|l| l.contains("SG_ CogY")).unwrap() + 1;
+    let e = Database::from_dbc_str(&broken, "dbc/inertiad.dbc").unwrap_err();
+    assert_eq!(e.line, Some(line));
+    assert!(matches!(e.kind, DbcErrorKind::SignalOutsideMessage { .. }));
+    assert!(
+        e.to_string().starts_with(&format!(
+            "dbc/inertiad.dbc:{line}: message VIPE_Cog: signal CogY"
+        )),
+        "{e}"
+    );
+}
+
+// ---------------------------------------------------------------------------
+// No panics on any input.
+
+fn all_messages() -> &'static [Message] {
+    static MESSAGES: std::sync::OnceLock<Vec<Message>> = std::sync::OnceLock::new();
+    MESSAGES.get_or_init(|| {
+        [
+            "tests/data/codec/differential.dbc",
+            "dbc/reference_vehicle.dbc",
+            "dbc/inertiad.dbc",
+        ]
+        .iter()
+        .flat_map(|p| load(p).messages().to_vec())
+        .collect()
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn decode_never_panics(which in any::<prop::sample::Index>(), data in prop::collection::vec(any::<u8>(), 0..80), out_len in 0usize..80) {
+        let messages = all_messages();
+        let msg = &messages[which.index(messages.len())];
+        let mut out = vec![0.0; out_len];
+        match msg.decode_into(&data, &mut out) {
+            Ok(()) => prop_assert!(data.len() >= msg.size() && out_len >= msg.signals().len()),
+            Err(DecodeError::TooShort { expected, actual }) => {
+                prop_assert!(actual < expected && expected == msg.size());
+            }
+            Err(DecodeError::OutputTooSmall { .. }) => prop_assert!(out_len < msg.signals().len()),
+            Err(e) => prop_assert!(false, "unexpected {e}"),
+        }
+        let _ = msg.decode(&data);
+        for s in msg.signals() {
+            let _ = s.decode(&data);
+            let _ = s.decode_raw(&data);
+        }
+    }
+
+    #[test]
+    fn encode_never_panics_and_never_wraps(
+        which in any::<prop::sample::Index>(),
+        values in prop::collection::vec(prop_oneof![
+            any::<f64>(),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            -1e6f64..1e6,
+        ], 0..40),
+    ) {
+        let messages = all_messages();
+        let msg = &messages[which.index(messages.len())];
+        let mut out = vec![0u8; msg.size()];
+        match msg.encode_into(&values, &mut out) {
+            Ok(report) => {
+                // Whatever was written decodes to a value within the DBC range.
+                let mut decoded = vec![0.0; msg.signals().len()];
+                msg.decode_into(&out, &mut decoded).unwrap();
+                for (s, d) in msg.signals().iter().zip(&decoded) {
+                    if let (Some(min), Some(max)) = (s.minimum(), s.maximum()) {
+                        let slack = s.factor().abs();
+                        let labelled = s.label(*d).is_some();
+                        prop_assert!(d.is_nan() || labelled || (*d >= min - slack && *d <= max + slack),
+                            "{} = {d} outside [{min}, {max}]", s.name());
+                    }
+                }
+                let _ = report;
+            }
+            Err(EncodeError::TooFewValues { .. }) => prop_assert!(values.len() < msg.signals().len()),
+            Err(EncodeError::NotANumber { .. }) => {}
+            Err(e) => prop_assert!(false, "unexpected {e}"),
+        }
+    }
+
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    #[test]
+    fn loader_never_panics_on_mangled_dbc(cut in 0usize..4000, junk in "[ -~\n]{0,40}", at in 0usize..4000) {
+        let text = std::fs::read_to_string(repo("dbc/inertiad.dbc")).unwrap();
+        let mut t: String = text.chars().take(cut.max(1) * 3).collect();
+        let at = at.min(t.len());
+        if t.is_char_boundary(at) {
+            t.insert_str(at, &junk);
+        }
+        let _ = Database::from_dbc_str(&t, "mangled.dbc");
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Speed (run with `cargo test --release --test codec -- --ignored --nocapture`).
+
+#[test]
+#[ignore = "timing; run in release"]
+fn decode_speed() {
+    use std::time::Instant;
+    let db = load("dbc/reference_vehicle.dbc");
+    let frames: Vec<CanFrame> = (0u32..1024)
+        .map(|i| {
+            let id = [0x200, 0x210, 0x300][i as usize % 3];
+            let b = i.to_le_bytes();
+            CanFrame::classic(id, false, &[b[0], b[1], 3, 4, 5, 6, 7, b[0] ^ 0x5A]).unwrap()
+        })
+        .collect();
+    let mut out = [0.0; 8];
+    let mut sink = 0.0;
+    let rounds = 2000;
+    let start = Instant::now();
+    let mut signals = 0usize;
+    for _ in 0..rounds {
+        for f in &frames {
+            let m = db.message(f.id, f.extended).unwrap();
+            m.decode_into(f.data(), &mut out).unwrap();
+            sink += out[0];
+            signals += m.signals().len();
+        }
+    }
+    let dt = start.elapsed().as_secs_f64();
+    let n = (rounds * frames.len()) as f64;
+    eprintln!(
+        "lookup + decode_into: {:.1} ns/frame, {:.1} ns/signal, {:.1} M frames/s (sink {sink})",
+        dt / n * 1e9,
+        dt / signals as f64 * 1e9,
+        n / dt / 1e6
+    );
+    let big = load("tests/data/codec/differential.dbc");
+    let m = big.message_by_name("INTEL_SIZES_B").unwrap();
+    let data = [0x5Au8; 64];
+    let mut out = vec![0.0; m.signals().len()];
+    let start = Instant::now();
+    for _ in 0..200_000 {
+        m.decode_into(std::hint::black_box(&data), &mut out)
+            .unwrap();
+        sink += out[3];
+    }
+    let dt = start.elapsed().as_secs_f64();
+    eprintln!(
+        "wide signals (32..44 bits, FD): {:.1} ns/signal (sink {sink})",
+        dt / (200_000 * m.signals().len()) as f64 * 1e9
+    );
+}
