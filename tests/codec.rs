@@ -62,16 +62,25 @@ fn python(args: &[&str]) -> (bool, String) {
 
 #[test]
 fn project_dbcs_pass_cantools_strict_without_warnings() {
-    let (ok, text) = python(&[
-        "tools/check_dbc.py",
-        "dbc/reference_vehicle.dbc",
-        "dbc/inertiad.dbc",
-        "tests/data/codec/differential.dbc",
-    ]);
+    // `python3 tools/check_dbc.py dbc/*.dbc`, plus the differential test DBC.
+    let mut files: Vec<String> = std::fs::read_dir(repo("dbc"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.ends_with(".dbc"))
+        .map(|n| format!("dbc/{n}"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 2, "{files:?}");
+    files.push("tests/data/codec/differential.dbc".into());
+    let mut args = vec!["tools/check_dbc.py"];
+    args.extend(files.iter().map(String::as_str));
+    let (ok, text) = python(&args);
     assert!(ok, "tools/check_dbc.py failed:\n{text}");
+    assert_eq!(text.matches(": OK (").count(), files.len(), "{text}");
 }
 
-/// (message, signal, unit, max resolution, must cover [lo, hi], signed).
+/// (message, signal, unit, coarsest allowed resolution, range [lo, hi] the
+/// DBC range must cover).
 type Contract = (&'static str, &'static str, &'static str, f64, f64, f64);
 
 fn check_contract(db: &Database, rows: &[Contract]) {
@@ -126,22 +135,19 @@ fn check_contract(db: &Database, rows: &[Contract]) {
 #[test]
 fn reference_vehicle_dbc_matches_the_contract() {
     let db = load("dbc/reference_vehicle.dbc");
-    let rows: Vec<Contract> = ["FL", "FR", "RL", "RR"]
-        .iter()
-        .map(|c| {
-            let name: &'static str = Box::leak(format!("SuspDisp{c}").into_boxed_str());
-            ("SUSP_Displacement", name, "mm", 0.01, -150.0, 150.0)
-        })
-        .chain([
-            ("SUSP_Displacement", "SuspAliveCounter", "", 1.0, 0.0, 15.0),
-            ("IMU_Accel", "AccelLong", "m/s^2", 0.001, -20.0, 20.0),
-            ("IMU_Accel", "AccelLat", "m/s^2", 0.001, -20.0, 20.0),
-            ("IMU_Accel", "AccelVert", "m/s^2", 0.001, -10.0, 30.0),
-            ("IMU_Accel", "ImuAliveCounter", "", 1.0, 0.0, 15.0),
-            ("VEH_Status", "VehSpeed", "km/h", 0.1, 0.0, 300.0),
-            ("VEH_Status", "DoorOpen", "", 1.0, 0.0, 1.0),
-        ])
-        .collect();
+    let rows: Vec<Contract> = vec![
+        ("SUSP_Displacement", "SuspDispFL", "mm", 0.01, -150.0, 150.0),
+        ("SUSP_Displacement", "SuspDispFR", "mm", 0.01, -150.0, 150.0),
+        ("SUSP_Displacement", "SuspDispRL", "mm", 0.01, -150.0, 150.0),
+        ("SUSP_Displacement", "SuspDispRR", "mm", 0.01, -150.0, 150.0),
+        ("SUSP_Displacement", "SuspAliveCounter", "", 1.0, 0.0, 15.0),
+        ("IMU_Accel", "AccelLong", "m/s^2", 0.001, -20.0, 20.0),
+        ("IMU_Accel", "AccelLat", "m/s^2", 0.001, -20.0, 20.0),
+        ("IMU_Accel", "AccelVert", "m/s^2", 0.001, -10.0, 30.0),
+        ("IMU_Accel", "ImuAliveCounter", "", 1.0, 0.0, 15.0),
+        ("VEH_Status", "VehSpeed", "km/h", 0.1, 0.0, 300.0),
+        ("VEH_Status", "DoorOpen", "", 1.0, 0.0, 1.0),
+    ];
     check_contract(&db, &rows);
     let ids: Vec<(&str, u32, f64)> = db
         .messages()

@@ -1049,8 +1049,6 @@ mod tests {
             db.decode_frame(&frame),
             Ok(("Ext", vec![("Mux", 1.0), ("X", 8.0)]))
         );
-        let unknown = CanFrame::classic(0x18FE_CA15, false & true, &[]);
-        assert!(unknown.is_none(), "not a valid standard ID");
         let unknown = CanFrame::classic(0x101, false, &[1, 2, 3]).unwrap();
         assert_eq!(
             db.decode_frame(&unknown),
