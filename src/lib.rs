@@ -24,4 +24,6 @@ pub mod codec;
 pub mod config;
 pub mod estimator;
 pub mod frame;
+pub mod gateway;
+pub mod shell;
 pub mod sim;

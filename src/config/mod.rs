@@ -343,6 +343,10 @@ pub struct Estimator {
     pub update_period_s: f64,
     /// 1-sigma of each corner's spring force, N.
     pub corner_force_sigma_n: f64,
+    /// 1-sigma of each filtered specific-force axis, m/s².
+    pub specific_force_sigma_mps2: f64,
+    /// 1-sigma of an occupant's horizontal position about the modelled COG, m.
+    pub occupant_position_sigma_m: f64,
     /// Relative 1-sigma of an occupant's inertia about its COG.
     pub occupant_inertia_sigma_rel: f64,
     /// 1-sigma of an occupant's COG height, m.

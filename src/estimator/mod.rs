@@ -1,9 +1,410 @@
-//! The estimator core (paper section 3, DESIGN.md section 3).
+//! The estimator core (paper section 3, DESIGN.md section 3) as a pure,
+//! deterministic state machine.
+//!
+//! Owns: filtering of the inputs, the feedback of the COG height, load-change
+//! detection, input supervision by time, and the estimate state. The physics of
+//! one pass is [`vehicle_model`]; the numbers published are [`estimate`].
+//!
+//! Driving it (sans-IO, in the manner of quinn-proto): feed timestamped samples
+//! with [`Estimator::handle_sample`], report message validity with
+//! [`Estimator::set_input_valid`], and call [`Estimator::update`] every
+//! `estimator.update_period_s` of input time to get an [`Estimate`]. Time is
+//! seconds on the input's time base and must not run backwards; nothing here
+//! reads a clock, and the Monte Carlo generator is the caller's, passed in at
+//! construction, so the same inputs give the same estimates to the bit.
+//!
+//! Known shortcuts: the body's sinking under load is not applied to the COG
+//! height (the K&C reference data are at their own ride height), and roll and
+//! pitch centres are taken at ground level, as for the reference vehicle.
 
 pub mod allocation;
 pub mod corner_force;
+pub mod estimate;
 pub mod lowpass;
 pub mod luggage;
 pub mod mass_properties;
 pub mod moment_balance;
 pub mod occupant;
+pub mod vehicle_model;
+
+use crate::config::{Config, StateSettings};
+use estimate::{Estimate, EstimateState, SeatMasses, Sigma, StateReason};
+use lowpass::LowPass;
+use rand_chacha::ChaCha8Rng;
+use vehicle_model::{ModelError, Solution, VehicleModel};
+
+/// Standard gravity, m/s² (the nominal specific force at rest, and the
+/// fallback when the accelerometer is missing).
+pub const STANDARD_GRAVITY_MPS2: f64 = 9.806_65;
+
+/// Cutoff of the fast filter that watches for load changes, Hz. Fast enough to
+/// see a passenger leave within a second, slow enough to ignore body bounce
+/// at standstill.
+const LOAD_CHANGE_CUTOFF_HZ: f64 = 1.0;
+
+/// Below this speed a load may change (people get in and out), m/s.
+const STANDSTILL_SPEED_MPS: f64 = 1.0;
+
+/// One decoded input sample, in SI units and the contract's signs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Sample {
+    /// Suspension compression FL, FR, RL, RR from the design position, m.
+    Suspension {
+        /// Compression, positive in bump, m.
+        compression_m: [f64; 4],
+    },
+    /// Accelerometer specific force in body axes (x forward, y left, z up), m/s².
+    Acceleration {
+        /// Specific force, m/s².
+        specific_force_mps2: [f64; 3],
+    },
+    /// Vehicle status.
+    Status {
+        /// Speed, m/s.
+        speed_mps: f64,
+        /// Any door, tailgate or boot lid open.
+        door_open: bool,
+    },
+}
+
+/// The inputs the estimator supervises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Input {
+    /// Suspension displacement message.
+    Suspension = 0,
+    /// Acceleration message.
+    Acceleration = 1,
+    /// Vehicle status message.
+    Status = 2,
+}
+
+/// The estimator cannot be built.
+#[derive(Debug, thiserror::Error)]
+pub enum EstimatorError {
+    /// The vehicle model rejected the configuration.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A filter cannot be designed for the configured cycle time.
+    #[error("filter: {0}")]
+    Filter(#[from] lowpass::DesignError),
+}
+
+/// The online estimator.
+#[derive(Debug, Clone)]
+pub struct Estimator {
+    model: VehicleModel,
+    settings: StateSettings,
+    cycle_s: [f64; 3],
+    rng: ChaCha8Rng,
+    suspension: LowPass<4>,
+    suspension_fast: LowPass<4>,
+    acceleration: LowPass<3>,
+    acceleration_fast: LowPass<3>,
+    last_seen_s: [Option<f64>; 3],
+    input_valid: [bool; 3],
+    first_suspension_s: Option<f64>,
+    speed_mps: Option<f64>,
+    door_open: bool,
+    sprung_cog_height_m: f64,
+    sprung_cog_height_sigma_m: f64,
+    last: Option<Solution>,
+    restarted_s: Option<f64>,
+    restart_reason: StateReason,
+    unsteady_s: f64,
+    previous_mass: Option<(f64, f64)>,
+    load_step_since_s: Option<f64>,
+    /// Convergence restarts after load changes and closed doors.
+    pub load_changes: u64,
+}
+
+impl Estimator {
+    /// An estimator for `config`, drawing Monte Carlo samples from `rng`.
+    pub fn new(config: &Config, rng: ChaCha8Rng) -> Result<Self, EstimatorError> {
+        let model = VehicleModel::from_config(config)?;
+        let fc = config.estimator.filter_cutoff_hz;
+        let c = &config.can;
+        let cycle_s = [c.suspension.cycle_s, c.acceleration.cycle_s, c.vehicle_status.cycle_s];
+        let h0 = model.sprung_cog_height_m(model.empty());
+        Ok(Self {
+            settings: config.estimator.state.clone(),
+            cycle_s,
+            rng,
+            suspension: LowPass::new(fc, cycle_s[0])?,
+            suspension_fast: LowPass::new(LOAD_CHANGE_CUTOFF_HZ, cycle_s[0])?,
+            acceleration: LowPass::new(fc, cycle_s[1])?,
+            acceleration_fast: LowPass::new(LOAD_CHANGE_CUTOFF_HZ, cycle_s[1])?,
+            last_seen_s: [None; 3],
+            input_valid: [true; 3],
+            first_suspension_s: None,
+            speed_mps: None,
+            door_open: false,
+            sprung_cog_height_m: h0,
+            sprung_cog_height_sigma_m: 0.02,
+            last: None,
+            restarted_s: None,
+            restart_reason: StateReason::Settling,
+            unsteady_s: f64::NEG_INFINITY,
+            previous_mass: None,
+            load_step_since_s: None,
+            load_changes: 0,
+            model,
+        })
+    }
+
+    /// The vehicle model behind the estimator.
+    #[must_use]
+    pub fn model(&self) -> &VehicleModel {
+        &self.model
+    }
+
+    /// Feed one input sample taken at `t_s`.
+    pub fn handle_sample(&mut self, t_s: f64, sample: Sample) {
+        match sample {
+            Sample::Suspension { compression_m } => {
+                self.last_seen_s[Input::Suspension as usize] = Some(t_s);
+                self.first_suspension_s.get_or_insert(t_s);
+                self.suspension.update(t_s, compression_m);
+                self.suspension_fast.update(t_s, compression_m);
+                self.watch_for_load_change(t_s);
+            }
+            Sample::Acceleration { specific_force_mps2 } => {
+                self.last_seen_s[Input::Acceleration as usize] = Some(t_s);
+                self.acceleration.update(t_s, specific_force_mps2);
+                self.acceleration_fast.update(t_s, specific_force_mps2);
+            }
+            Sample::Status { speed_mps, door_open } => {
+                self.last_seen_s[Input::Status as usize] = Some(t_s);
+                if !speed_mps.is_finite() {
+                    return;
+                }
+                self.speed_mps = Some(speed_mps);
+                if self.door_open && !door_open {
+                    // Doors closed: whatever changed, changed; converge afresh.
+                    self.restart(t_s, StateReason::DoorOpen);
+                }
+                self.door_open = door_open;
+            }
+        }
+    }
+
+    /// Mark an input's frames valid or not (alive counter, length checks done
+    /// by the caller). An invalid input degrades the estimate until valid again.
+    pub fn set_input_valid(&mut self, input: Input, valid: bool) {
+        self.input_valid[input as usize] = valid;
+    }
+
+    /// A load change is a lasting step of the fast mean compression away from
+    /// the slow one while the vehicle stands (DESIGN.md 3.8): restart the slow
+    /// filters from the fast ones rather than wait out the 0.3 Hz filter.
+    fn watch_for_load_change(&mut self, t_s: f64) {
+        let standing = self.speed_mps.is_none_or(|v| v.abs() < STANDSTILL_SPEED_MPS);
+        let (Some(slow), Some(fast)) = (self.suspension.output(), self.suspension_fast.output()) else {
+            return;
+        };
+        let step = fast.iter().sum::<f64>() / 4.0 - slow.iter().sum::<f64>() / 4.0;
+        if !standing || self.door_open || step.abs() < self.settings.load_change_displacement_m {
+            self.load_step_since_s = None;
+            return;
+        }
+        let since = *self.load_step_since_s.get_or_insert(t_s);
+        if t_s - since >= self.settings.load_change_time_s {
+            self.restart(t_s, StateReason::LoadChange);
+        }
+    }
+
+    fn restart(&mut self, t_s: f64, reason: StateReason) {
+        if let Some(fast) = self.suspension_fast.output() {
+            self.suspension.reset(t_s, fast);
+        }
+        if let Some(fast) = self.acceleration_fast.output() {
+            self.acceleration.reset(t_s, fast);
+        }
+        self.restarted_s = Some(t_s);
+        self.restart_reason = reason;
+        self.load_step_since_s = None;
+        self.load_changes += 1;
+    }
+
+    fn stale(&self, input: Input, now_s: f64) -> bool {
+        let limit = self.settings.timeout_cycles * self.cycle_s[input as usize];
+        self.last_seen_s[input as usize].is_none_or(|t| now_s - t > limit)
+    }
+
+    /// Recompute the estimate at `now_s` (call every update period).
+    pub fn update(&mut self, now_s: f64) -> Estimate {
+        let Some(compression) = self.suspension.output() else {
+            return self.publish(now_s, EstimateState::Init, Some(StateReason::WaitingForInputs));
+        };
+        let accel_ok = self.acceleration.is_started() && !self.stale(Input::Acceleration, now_s);
+        let specific_force = match self.acceleration.output() {
+            Some(f) if accel_ok => f,
+            _ => [0.0, 0.0, STANDARD_GRAVITY_MPS2],
+        };
+        let mut degraded = None;
+        if self.stale(Input::Suspension, now_s) {
+            degraded = Some(StateReason::SuspensionStale);
+        } else if !self.input_valid[Input::Suspension as usize] {
+            degraded = Some(StateReason::SuspensionInvalid);
+        } else if !accel_ok {
+            degraded = Some(StateReason::AccelerationStale);
+        } else if !self.input_valid[Input::Acceleration as usize] {
+            degraded = Some(StateReason::AccelerationInvalid);
+        }
+        let f_norm = specific_force.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if degraded.is_none() && (f_norm - STANDARD_GRAVITY_MPS2).abs() > self.settings.max_specific_force_error_mps2 {
+            degraded = Some(StateReason::SpecificForceImplausible);
+        }
+
+        // A stale suspension holds the last estimate: new numbers would come
+        // from a frozen filter.
+        if degraded != Some(StateReason::SuspensionStale) {
+            match self.model.weigh(compression, specific_force, self.sprung_cog_height_m, self.sprung_cog_height_sigma_m) {
+                Ok((weighing, outside)) => {
+                    if outside && degraded.is_none() {
+                        degraded = Some(StateReason::DisplacementOutOfRange);
+                    }
+                    let solution = self.model.solve(&weighing, &mut self.rng);
+                    if !solution_is_finite(&solution) {
+                        return self.publish(now_s, EstimateState::Fault, Some(StateReason::NotFinite));
+                    }
+                    self.feed_back(&solution);
+                    self.track_steadiness(now_s, solution.weighing.mass_kg);
+                    self.last = Some(solution);
+                }
+                Err(_) => degraded = degraded.or(Some(StateReason::BalanceFailed)),
+            }
+        }
+        if let Some(s) = &self.last {
+            let payload = s.weighing.mass_kg - self.model.empty().mass_kg;
+            if degraded.is_none() && !(self.settings.payload_min_kg..=self.settings.payload_max_kg).contains(&payload) {
+                degraded = Some(StateReason::PayloadImplausible);
+            }
+        }
+
+        let first = self.first_suspension_s.unwrap_or(now_s);
+        let (state, reason) = if now_s - first < self.settings.settle_time_s {
+            (EstimateState::Init, Some(StateReason::Settling))
+        } else if let Some(r) = degraded {
+            (EstimateState::Degraded, Some(r))
+        } else if self.door_open {
+            (EstimateState::Converging, Some(StateReason::DoorOpen))
+        } else if self.restarted_s.is_some_and(|t| now_s - t < self.settings.hold_time_s + self.settings.settle_time_s) {
+            (EstimateState::Converging, Some(self.restart_reason))
+        } else if now_s - self.unsteady_s < self.settings.hold_time_s || now_s - first < self.settings.settle_time_s + self.settings.hold_time_s {
+            (EstimateState::Converging, Some(StateReason::Moving))
+        } else {
+            (EstimateState::Valid, None)
+        };
+        self.publish(now_s, state, reason)
+    }
+
+    /// Eq. (1), (2): the COG height in the balance is the previous estimate's.
+    fn feed_back(&mut self, s: &Solution) {
+        self.sprung_cog_height_m = self.model.sprung_cog_height_m(&s.loaded);
+        let sprung_share = s.loaded.mass_kg / (s.loaded.mass_kg - self.model.geometry().unsprung_mass_kg());
+        self.sprung_cog_height_sigma_m = s.sigma.cog_z * sprung_share;
+    }
+
+    fn track_steadiness(&mut self, now_s: f64, mass_kg: f64) {
+        if let Some((t, m)) = self.previous_mass {
+            let dt = now_s - t;
+            if dt > 0.0 && ((mass_kg - m) / dt).abs() > self.settings.steady_mass_rate_kg_per_s {
+                self.unsteady_s = now_s;
+            }
+        }
+        self.previous_mass = Some((now_s, mass_kg));
+    }
+
+    fn publish(&self, now_s: f64, state: EstimateState, reason: Option<StateReason>) -> Estimate {
+        let mut e = match &self.last {
+            Some(s) => estimate_of(&self.model, s),
+            None => empty_estimate(&self.model),
+        };
+        e.t_s = Some(now_s);
+        e.state = state;
+        e.reason = reason;
+        e
+    }
+}
+
+fn solution_is_finite(s: &Solution) -> bool {
+    s.loaded.mass_kg.is_finite()
+        && s.loaded.cog_m.iter().all(|v| v.is_finite())
+        && s.loaded.inertia_kgm2.iter().all(|v| v.is_finite())
+        && s.weighing.covariance.iter().all(|v| v.is_finite())
+}
+
+/// The published form of a solution: mass and horizontal COG as weighed,
+/// height and moments from the composition (reporting convention).
+#[must_use]
+pub fn estimate_of(model: &VehicleModel, s: &Solution) -> Estimate {
+    let i = &s.loaded.inertia_kgm2;
+    Estimate {
+        t_s: None,
+        state: EstimateState::Valid,
+        reason: None,
+        vehicle_mass_kg: s.weighing.mass_kg,
+        payload_mass_kg: s.weighing.mass_kg - model.empty().mass_kg,
+        cog_x_m: -s.weighing.cog_x_m,
+        cog_y_m: s.weighing.cog_y_m,
+        cog_z_m: s.loaded.cog_m.z,
+        inertia_xx_kgm2: i[(0, 0)],
+        inertia_yy_kgm2: i[(1, 1)],
+        inertia_zz_kgm2: i[(2, 2)],
+        seats: s.seats,
+        sigma: s.sigma,
+    }
+}
+
+fn empty_estimate(model: &VehicleModel) -> Estimate {
+    let e = model.empty();
+    Estimate {
+        t_s: None,
+        state: EstimateState::Init,
+        reason: None,
+        vehicle_mass_kg: e.mass_kg,
+        payload_mass_kg: 0.0,
+        cog_x_m: -e.cog_m.x,
+        cog_y_m: e.cog_m.y,
+        cog_z_m: e.cog_m.z,
+        inertia_xx_kgm2: e.inertia_kgm2[(0, 0)],
+        inertia_yy_kgm2: e.inertia_kgm2[(1, 1)],
+        inertia_zz_kgm2: e.inertia_kgm2[(2, 2)],
+        seats: SeatMasses::from_slice(&[], model.fuel_estimated()),
+        sigma: Sigma::default(),
+    }
+}
+
+/// The steady-state estimate from four compressions and a specific force, as
+/// on a K&C rig (the paper's validation set-up): the COG-height feedback of
+/// eqs. (1) and (2) is iterated to its fixed point.
+pub fn steady_state(
+    model: &VehicleModel,
+    compression_m: [f64; 4],
+    specific_force_mps2: [f64; 3],
+    rng: &mut ChaCha8Rng,
+) -> Result<Estimate, moment_balance::BalanceError> {
+    let mut h = model.sprung_cog_height_m(model.empty());
+    let mut h_sigma = 0.02;
+    let mut outside = false;
+    let mut solution = None;
+    for _ in 0..50 {
+        let (w, out) = model.weigh(compression_m, specific_force_mps2, h, h_sigma)?;
+        outside = out;
+        let s = model.solve(&w, rng);
+        let h_next = model.sprung_cog_height_m(&s.loaded);
+        h_sigma = s.sigma.cog_z;
+        solution = Some(s);
+        if (h_next - h).abs() < 1e-9 {
+            break;
+        }
+        h = h_next;
+    }
+    let s = solution.expect("the loop runs at least once");
+    let mut e = estimate_of(model, &s);
+    if outside {
+        e.state = EstimateState::Degraded;
+        e.reason = Some(StateReason::DisplacementOutOfRange);
+    }
+    Ok(e)
+}

@@ -1,0 +1,43 @@
+//! One full estimator update, from filtered inputs to a published estimate
+//! (weighing, payload, allocation, composition, uncertainty, state), with the
+//! exact allocator and with Monte Carlo at 1,000 and 10,000 experiments.
+//! Figures are in docs/performance.md.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use inertiad::config::{AllocatorChoice, Config};
+use inertiad::estimator::{Estimator, Sample};
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use std::hint::black_box;
+
+/// An estimator that has seen 10 s of a loaded, standing vehicle
+/// (scenario D-like compressions), so the filters hold steady values.
+fn settled(allocator: AllocatorChoice, experiments: usize) -> (Estimator, f64) {
+    let mut config = Config::reference();
+    config.estimator.allocator = allocator;
+    config.estimator.monte_carlo_experiments = experiments;
+    let mut est = Estimator::new(&config, ChaCha8Rng::seed_from_u64(1)).expect("reference config builds");
+    let mut t = 0.0;
+    for _ in 0..1000 {
+        est.handle_sample(t, Sample::Suspension { compression_m: [0.0035, -0.0015, -0.0040, -0.0105] });
+        est.handle_sample(t, Sample::Acceleration { specific_force_mps2: [0.0, 0.0, 9.80665] });
+        t += 0.01;
+    }
+    (est, t)
+}
+
+fn update(c: &mut Criterion) {
+    let mut group = c.benchmark_group("estimator_update");
+    for (name, allocator, n) in [
+        ("exact", AllocatorChoice::Exact, 1),
+        ("monte_carlo_1k", AllocatorChoice::MonteCarlo, 1_000),
+        ("monte_carlo_10k", AllocatorChoice::MonteCarlo, 10_000),
+    ] {
+        let (mut est, t) = settled(allocator, n);
+        group.bench_function(name, |b| b.iter(|| black_box(est.update(black_box(t)))));
+    }
+    group.finish();
+}
+
+criterion_group!(benches, update);
+criterion_main!(benches);

@@ -1,0 +1,66 @@
+//! The command line (DESIGN.md section 5), clap-style.
+
+use super::{ShellError, load, static_cmd};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Online estimation of a vehicle's mass, centre of gravity and inertia from
+/// suspension displacements on CAN.
+#[derive(Debug, Parser)]
+#[command(name = "inertiad", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Validate a configuration file and exit (0 when it is good).
+    CheckConfig {
+        /// Configuration file (default: /etc/inertiad/inertiad.toml if present,
+        /// else the built-in reference vehicle).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+    },
+    /// The steady-state estimate from four suspension displacements, as on a
+    /// K&C rig.
+    Static {
+        /// Configuration file (default as for check-config).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Compression from the design position, mm, positive in bump:
+        /// front left, front right, rear left, rear right.
+        #[arg(long, num_args = 4, value_names = ["FL", "FR", "RL", "RR"], allow_negative_numbers = true, required = true)]
+        disp: Vec<f64>,
+        /// Specific force, m/s²: longitudinal (forward), lateral (left),
+        /// vertical (up). Default: level and at rest.
+        #[arg(long, num_args = 3, value_names = ["LONG", "LAT", "VERT"], allow_negative_numbers = true)]
+        accel: Option<Vec<f64>>,
+        /// Print one JSON object instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Parse the process arguments (exits with 2 on bad usage).
+#[must_use]
+pub fn parse() -> Cli {
+    Cli::parse()
+}
+
+/// Run the chosen subcommand.
+pub fn dispatch(cli: Cli) -> Result<(), ShellError> {
+    match cli.command {
+        Command::CheckConfig { config } => {
+            let loaded = load::config_or_default(config.as_deref())?;
+            println!("{}: ok ({})", loaded.source_name(), loaded.config.vehicle.name);
+            Ok(())
+        }
+        Command::Static { config, disp, accel, json } => {
+            let loaded = load::config_or_default(config.as_deref())?;
+            let disp_mm = [disp[0], disp[1], disp[2], disp[3]];
+            let accel = accel.map(|a| [a[0], a[1], a[2]]);
+            static_cmd::run(&loaded, disp_mm, accel, json)
+        }
+    }
+}

@@ -1,0 +1,48 @@
+//! Reading configuration files and handing their text to the core.
+
+use super::ShellError;
+use crate::config::{Config, REFERENCE_TOML};
+use std::path::{Path, PathBuf};
+
+/// Where a daemon looks for its configuration by default.
+pub const DEFAULT_CONFIG_PATH: &str = "/etc/inertiad/inertiad.toml";
+
+/// A configuration and where it came from.
+#[derive(Debug, Clone)]
+pub struct LoadedConfig {
+    /// The validated configuration.
+    pub config: Config,
+    /// The file it was read from (`None`: the embedded reference vehicle).
+    pub path: Option<PathBuf>,
+}
+
+impl LoadedConfig {
+    /// A name for messages: the path, or `<builtin reference vehicle>`.
+    pub fn source_name(&self) -> String {
+        self.path.as_ref().map_or_else(|| "<builtin reference vehicle>".to_owned(), |p| p.display().to_string())
+    }
+}
+
+/// Load `path`, or when absent the installed default if there is one, else the
+/// embedded reference vehicle (so the tools work on a fresh checkout).
+pub fn config_or_default(path: Option<&Path>) -> Result<LoadedConfig, ShellError> {
+    match path {
+        Some(p) => config_from(p),
+        None if Path::new(DEFAULT_CONFIG_PATH).exists() => config_from(Path::new(DEFAULT_CONFIG_PATH)),
+        None => Ok(LoadedConfig {
+            config: Config::from_toml_str(REFERENCE_TOML, "<builtin>").map_err(|e| ShellError::Internal(e.to_string()))?,
+            path: None,
+        }),
+    }
+}
+
+/// Load and validate one file.
+pub fn config_from(path: &Path) -> Result<LoadedConfig, ShellError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ShellError::Config(format!("{}: cannot read: {e}", path.display())))?;
+    let config = Config::from_toml_str(&text, &path.display().to_string()).map_err(|e| ShellError::Config(e.to_string()))?;
+    Ok(LoadedConfig {
+        config,
+        path: Some(path.to_owned()),
+    })
+}

@@ -1,0 +1,194 @@
+//! The estimator end to end against independent expectations: a known loaded
+//! vehicle is turned into static corner forces and compressions by hand-written
+//! statics (not the estimator's own balance), then estimated back.
+
+use inertiad::config::{AllocatorChoice, Config};
+use inertiad::estimator::estimate::{EstimateState, StateReason};
+use inertiad::estimator::mass_properties::MassProperties;
+use inertiad::estimator::vehicle_model::VehicleModel;
+use inertiad::estimator::{Estimator, STANDARD_GRAVITY_MPS2, Sample, steady_state};
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+
+/// Compressions (FL, FR, RL, RR) that hold `loaded` still under specific force
+/// `f` (body axes), by the statics of a rigid body on four springs:
+/// rear axle load R = m_s·(f_z·x_s + f_x·h_s)/WB, front F = m_s·f_z − R, roll
+/// moment m_s·(f_z·y_s − f_y·h_s) shared 60/40 front/rear, then each axle's
+/// two corners solved for spring + anti-roll bar by fixed-point iteration.
+fn static_compressions(config: &Config, model: &VehicleModel, loaded: &MassProperties, f: [f64; 3]) -> [f64; 4] {
+    let v = &config.vehicle;
+    let e = &v.empty;
+    let (muf, mur) = (e.unsprung_mass_front_kg, e.unsprung_mass_rear_kg);
+    let mu = 2.0 * (muf + mur);
+    let ms = loaded.mass_kg - mu;
+    // Sprung COG: the loaded vehicle less the unsprung masses at the wheel
+    // centres (front at x = 0, rear at WB behind; heights at the wheel centre).
+    let x_rear = (loaded.mass_kg * -loaded.cog_m.x - 2.0 * mur * v.wheelbase_m) / ms;
+    let y = loaded.mass_kg * loaded.cog_m.y / ms;
+    let h = (loaded.mass_kg * loaded.cog_m.z - mu * v.wheel_centre_height_m) / ms;
+    let rear = ms * (f[2] * x_rear + f[0] * h) / v.wheelbase_m;
+    let front = ms * f[2] - rear;
+    let roll = ms * (f[2] * y - f[1] * h);
+    let d_front = 2.0 * 0.6 * roll / v.track_front_m;
+    let d_rear = 2.0 * 0.4 * roll / v.track_rear_m;
+    let (spring_f, spring_r) = model.suspension().springs();
+    let axle = |spring: &inertiad::estimator::corner_force::SpringCharacteristic, k: f64, total: f64, diff: f64| {
+        let (fl, fr) = ((total + diff) / 2.0, (total - diff) / 2.0);
+        let (mut zl, mut zr) = (spring.compression_m(fl), spring.compression_m(fr));
+        for _ in 0..200 {
+            zl = spring.compression_m(fl - k * (zl - zr));
+            zr = spring.compression_m(fr + k * (zl - zr));
+        }
+        (zl, zr)
+    };
+    let (fl, fr) = axle(spring_f, config.suspension.front.anti_roll_bar_n_per_m, front, d_front);
+    let (rl, rr) = axle(spring_r, config.suspension.rear.anti_roll_bar_n_per_m, rear, d_rear);
+    [fl, fr, rl, rr]
+}
+
+fn grade(percent: f64) -> [f64; 3] {
+    let theta = (percent / 100.0).atan();
+    [STANDARD_GRAVITY_MPS2 * theta.sin(), 0.0, STANDARD_GRAVITY_MPS2 * theta.cos()]
+}
+
+/// Round trip: compose a known loaded vehicle → static compressions on an 8 %
+/// grade → steady-state estimate → the same vehicle. Configurations whose
+/// payload is determined by eqs. (3)–(5) (one to three occupied points) must
+/// come back to within round-off of the solver's tolerances: mass 0.01 kg,
+/// COG 0.1 mm, moments 0.5 kg·m², seat masses 0.5 kg (the prior's pull on a
+/// fully determined system with a 25 N corner-force sigma).
+#[test]
+fn round_trip_on_a_grade() {
+    let config = Config::reference();
+    let model = VehicleModel::from_config(&config).unwrap();
+    let cases: [(&str, [f64; 6]); 3] = [
+        ("A", [82.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        ("C", [82.0, 68.0, 0.0, 0.0, 0.0, 0.0]),
+        ("D", [82.0, 68.0, 0.0, 0.0, 0.0, 0.0]),
+    ];
+    let mut cases = cases;
+    cases[2].1[2] = 60.0; // D: rear left passenger, 210 kg payload as in the paper
+    for (name, seats) in cases {
+        let truth = model.compose(&seats);
+        let f = grade(8.0);
+        let z = static_compressions(&config, &model, &truth, f);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let e = steady_state(&model, z, f, &mut rng).unwrap();
+        assert_eq!(e.state, EstimateState::Valid, "{name}");
+        assert!((e.vehicle_mass_kg - truth.mass_kg).abs() < 0.01, "{name}: mass {} vs {}", e.vehicle_mass_kg, truth.mass_kg);
+        assert!((e.cog_x_m + truth.cog_m.x).abs() < 1e-4, "{name}: x {} vs {}", e.cog_x_m, -truth.cog_m.x);
+        assert!((e.cog_y_m - truth.cog_m.y).abs() < 1e-4, "{name}: y {} vs {}", e.cog_y_m, truth.cog_m.y);
+        assert!((e.cog_z_m - truth.cog_m.z).abs() < 1e-4, "{name}: z {} vs {}", e.cog_z_m, truth.cog_m.z);
+        let d = truth.diagonal();
+        for (got, want) in [(e.inertia_xx_kgm2, d.x), (e.inertia_yy_kgm2, d.y), (e.inertia_zz_kgm2, d.z)] {
+            assert!((got - want).abs() < 0.5, "{name}: inertia {got} vs {want}");
+        }
+        for (got, want) in e.seats.as_array().iter().zip(seats) {
+            assert!((got - want).abs() < 0.5, "{name}: seats {:?} vs {seats:?}", e.seats);
+        }
+    }
+}
+
+/// The empty vehicle at its own static ride height estimates as itself:
+/// reference_vehicle.md gives about −3.4 mm front and −13.6 mm rear.
+#[test]
+fn empty_vehicle_sits_where_the_reference_says() {
+    let config = Config::reference();
+    let model = VehicleModel::from_config(&config).unwrap();
+    let z = static_compressions(&config, &model, model.empty(), [0.0, 0.0, STANDARD_GRAVITY_MPS2]);
+    // ±0.3 mm: the reference figures are rounded and ignore the 4 mm COG offset.
+    assert!((z[0] * 1e3 + 3.4).abs() < 0.3 && (z[1] * 1e3 + 3.4).abs() < 0.3, "{z:?}");
+    assert!((z[2] * 1e3 + 13.6).abs() < 0.3 && (z[3] * 1e3 + 13.6).abs() < 0.3, "{z:?}");
+    let e = steady_state(&model, z, [0.0, 0.0, STANDARD_GRAVITY_MPS2], &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    assert!(e.payload_mass_kg.abs() < 0.01);
+    assert!(e.seats.as_array().iter().all(|&m| m.abs() < 1e-9), "{:?}", e.seats);
+}
+
+fn drive(allocator: AllocatorChoice, seed: u64) -> Vec<String> {
+    let mut config = Config::reference();
+    config.estimator.allocator = allocator;
+    config.estimator.monte_carlo_experiments = 2000;
+    let model = VehicleModel::from_config(&config).unwrap();
+    let truth = model.compose(&[80.0, 70.0, 0.0, 0.0, 65.0, 20.0]);
+    let z = static_compressions(&config, &model, &truth, [0.0, 0.0, STANDARD_GRAVITY_MPS2]);
+    let mut est = Estimator::new(&config, ChaCha8Rng::seed_from_u64(seed)).unwrap();
+    let mut out = Vec::new();
+    for k in 0..2000u32 {
+        let t = f64::from(k) * 0.01;
+        // A deterministic wobble so the filters have something to do.
+        let w = 0.002 * (f64::from(k) * 0.37).sin();
+        est.handle_sample(t, Sample::Suspension { compression_m: z.map(|v| v + w) });
+        est.handle_sample(t, Sample::Acceleration { specific_force_mps2: [0.1 * w, 0.0, STANDARD_GRAVITY_MPS2] });
+        if k % 10 == 0 {
+            out.push(serde_json::to_string(&est.update(t)).unwrap());
+        }
+    }
+    out
+}
+
+/// Same inputs and seed, same bits; another seed changes Monte Carlo draws.
+#[test]
+fn determinism() {
+    assert_eq!(drive(AllocatorChoice::MonteCarlo, 3), drive(AllocatorChoice::MonteCarlo, 3));
+    assert_eq!(drive(AllocatorChoice::Exact, 3), drive(AllocatorChoice::Exact, 9));
+    assert_ne!(drive(AllocatorChoice::MonteCarlo, 3), drive(AllocatorChoice::MonteCarlo, 4));
+}
+
+/// States: INIT while settling, VALID when steady, DEGRADED with a reason when
+/// the suspension stops (10 cycles), VALID again after it resumes; a load
+/// change at standstill restarts convergence and the new load is reached
+/// within 3 s instead of the 0.3 Hz filter's ~5 s.
+#[test]
+fn states_timeouts_and_load_change() {
+    let config = Config::reference();
+    let model = VehicleModel::from_config(&config).unwrap();
+    let before = model.compose(&[80.0, 70.0, 75.0, 0.0, 0.0, 0.0]);
+    let after = model.compose(&[80.0, 70.0, 0.0, 0.0, 0.0, 0.0]);
+    let g = [0.0, 0.0, STANDARD_GRAVITY_MPS2];
+    let z_before = static_compressions(&config, &model, &before, g);
+    let z_after = static_compressions(&config, &model, &after, g);
+    let mut est = Estimator::new(&config, ChaCha8Rng::seed_from_u64(1)).unwrap();
+    let mut t = 0.0;
+    let mut step = |est: &mut Estimator, t: &mut f64, z: [f64; 4], susp: bool| {
+        if susp {
+            est.handle_sample(*t, Sample::Suspension { compression_m: z });
+        }
+        est.handle_sample(*t, Sample::Acceleration { specific_force_mps2: g });
+        est.handle_sample(*t, Sample::Status { speed_mps: 0.0, door_open: false });
+        let e = est.update(*t);
+        *t += 0.01;
+        e
+    };
+    let e = step(&mut est, &mut t, z_before, true);
+    assert_eq!(e.state, EstimateState::Init);
+    let mut e = e;
+    for _ in 0..1000 {
+        e = step(&mut est, &mut t, z_before, true);
+    }
+    assert_eq!(e.state, EstimateState::Valid, "{e:?}");
+    assert!((e.vehicle_mass_kg - before.mass_kg).abs() < 0.5);
+
+    // Suspension silent for 0.11 s (11 cycles): DEGRADED; back: not degraded.
+    for _ in 0..12 {
+        e = step(&mut est, &mut t, z_before, false);
+    }
+    assert_eq!((e.state, e.reason), (EstimateState::Degraded, Some(StateReason::SuspensionStale)));
+    for _ in 0..10 {
+        e = step(&mut est, &mut t, z_before, true);
+    }
+    assert_ne!(e.state, EstimateState::Degraded);
+
+    // The rear-left passenger leaves.
+    let t_change = t;
+    let mut reached = None;
+    for _ in 0..1000 {
+        e = step(&mut est, &mut t, z_after, true);
+        if reached.is_none() && (e.vehicle_mass_kg - after.mass_kg).abs() < 2.0 {
+            reached = Some(t - t_change);
+        }
+    }
+    assert!(est.load_changes >= 1);
+    let reached = reached.expect("the new load is reached");
+    assert!(reached < 3.0, "reached after {reached} s");
+    assert_eq!(e.state, EstimateState::Valid);
+}
