@@ -1,0 +1,115 @@
+//! Payload allocation timings on the reference vehicle (reference_vehicle.md):
+//! the exact MAP solver per loading configuration of the paper's Table 3, and
+//! the Monte Carlo solver at 1,000 and 10,000 experiments.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use inertiad::estimator::allocation::{
+    AllocationPoint, AllocationPointKind, ExactAllocator, MonteCarloAllocator, PayloadMeasurement,
+    PriorComponent,
+};
+use nalgebra::{Matrix3, Matrix3x4};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+fn points(with_fuel: bool) -> Vec<AllocationPoint> {
+    use AllocationPointKind::*;
+    let adult = |w| PriorComponent::gaussian(w, 78.0, 14.0, 35.0, 160.0);
+    let child = |w| PriorComponent::gaussian(w, 25.0, 8.0, 9.0, 45.0);
+    let seat = |kind, x_m, y_m, prior| AllocationPoint {
+        kind,
+        x_m,
+        y_m,
+        prior,
+    };
+    let rear = || vec![PriorComponent::empty(0.6), adult(0.25), child(0.15)];
+    let mut p = vec![
+        seat(Driver, -1.38, 0.37, vec![adult(1.0)]),
+        seat(
+            FrontPassenger,
+            -1.38,
+            -0.37,
+            vec![PriorComponent::empty(0.5), adult(0.4), child(0.1)],
+        ),
+        seat(RearLeft, -2.26, 0.40, rear()),
+        seat(RearCenter, -2.26, 0.0, rear()),
+        seat(RearRight, -2.26, -0.40, rear()),
+        seat(
+            Luggage,
+            -3.60,
+            0.0,
+            vec![
+                PriorComponent::empty(0.5),
+                PriorComponent::gaussian(0.5, 40.0, 35.0, 1.0, 150.0),
+            ],
+        ),
+    ];
+    if with_fuel {
+        p.push(seat(
+            Fuel,
+            -2.55,
+            0.0,
+            vec![PriorComponent::gaussian(1.0, 0.0, 10.0, -26.0, 26.0)],
+        ));
+    }
+    p
+}
+
+fn measure(points: &[AllocationPoint], masses: &[f64]) -> PayloadMeasurement {
+    let j = Matrix3x4::new(
+        1.0, 1.0, 1.0, 1.0, 0.0, 0.0, -2.85, -2.85, 0.80, -0.80, 0.79, -0.79,
+    );
+    let covariance: Matrix3<f64> = 2.25 * j * j.transpose();
+    let mut b = [0.0; 3];
+    for (p, m) in points.iter().zip(masses) {
+        b[0] += m;
+        b[1] += m * p.x_m;
+        b[2] += m * p.y_m;
+    }
+    PayloadMeasurement {
+        mass_kg: b[0],
+        moment_x_kgm: b[1],
+        moment_y_kgm: b[2],
+        covariance,
+    }
+}
+
+/// The paper's Table 3 configurations with one set of masses each.
+const CONFIGS: [(&str, [f64; 7]); 6] = [
+    ("A", [85.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+    ("B", [92.0, 0.0, 0.0, 0.0, 0.0, 60.0, 0.0]),
+    ("C", [100.0, 70.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+    ("D", [85.0, 70.0, 55.0, 0.0, 0.0, 0.0, 0.0]),
+    ("E", [85.0, 70.0, 15.0, 24.0, 35.0, 0.0, 0.0]),
+    ("F", [74.0, 100.0, 31.0, 35.0, 20.0, 100.0, -12.0]),
+];
+
+fn bench(c: &mut Criterion) {
+    for with_fuel in [false, true] {
+        let pts = points(with_fuel);
+        let exact = ExactAllocator::new(&pts).unwrap();
+        let tag = if with_fuel { "7pt" } else { "6pt" };
+        for (name, masses) in CONFIGS {
+            let m = measure(&pts, &masses);
+            c.bench_function(&format!("exact/{tag}/{name}"), |b| {
+                b.iter(|| exact.allocate(black_box(&m)))
+            });
+        }
+        for experiments in [1_000, 10_000] {
+            let mc = MonteCarloAllocator::new(&pts, experiments).unwrap();
+            let m = measure(&pts, &CONFIGS[5].1);
+            let mut rng = ChaCha8Rng::seed_from_u64(42);
+            c.bench_function(&format!("monte_carlo/{tag}/{experiments}/F"), |b| {
+                b.iter(|| mc.allocate(black_box(&m), &mut rng))
+            });
+        }
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
+    targets = bench
+}
+criterion_main!(benches);
