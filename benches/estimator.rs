@@ -16,11 +16,22 @@ fn settled(allocator: AllocatorChoice, experiments: usize) -> (Estimator, f64) {
     let mut config = Config::reference();
     config.estimator.allocator = allocator;
     config.estimator.monte_carlo_experiments = experiments;
-    let mut est = Estimator::new(&config, ChaCha8Rng::seed_from_u64(1)).expect("reference config builds");
+    let mut est =
+        Estimator::new(&config, ChaCha8Rng::seed_from_u64(1)).expect("reference config builds");
     let mut t = 0.0;
     for _ in 0..1000 {
-        est.handle_sample(t, Sample::Suspension { compression_m: [0.0035, -0.0015, -0.0040, -0.0105] });
-        est.handle_sample(t, Sample::Acceleration { specific_force_mps2: [0.0, 0.0, 9.80665] });
+        est.handle_sample(
+            t,
+            Sample::Suspension {
+                compression_m: [0.0035, -0.0015, -0.0040, -0.0105],
+            },
+        );
+        est.handle_sample(
+            t,
+            Sample::Acceleration {
+                specific_force_mps2: [0.0, 0.0, 9.80665],
+            },
+        );
         t += 0.01;
     }
     (est, t)

@@ -133,7 +133,11 @@ impl AliveCheck {
     /// `Some(true)` advancing, `Some(false)` frozen, `None` no counter.
     fn check(&mut self, values: &[f64], counters: &mut Counters) -> Option<bool> {
         let value = values[self.index?];
-        let value = if value.is_finite() && value >= 0.0 { value as u64 } else { return Some(false) };
+        let value = if value.is_finite() && value >= 0.0 {
+            value as u64
+        } else {
+            return Some(false);
+        };
         let ok = match self.last {
             Some(last) if last == value => {
                 counters.counter_frozen += 1;
@@ -173,18 +177,46 @@ enum Output {
 }
 
 const OUTPUTS: [(Output, &str, &[&str]); 5] = [
-    (Output::Mass, "VIPE_Mass", &["VehicleMass", "PayloadMass", "EstimateState", "AliveCounter"]),
+    (
+        Output::Mass,
+        "VIPE_Mass",
+        &[
+            "VehicleMass",
+            "PayloadMass",
+            "EstimateState",
+            "AliveCounter",
+        ],
+    ),
     (Output::Cog, "VIPE_Cog", &["CogX", "CogY", "CogZ"]),
-    (Output::Inertia, "VIPE_Inertia", &["InertiaXX", "InertiaYY", "InertiaZZ"]),
+    (
+        Output::Inertia,
+        "VIPE_Inertia",
+        &["InertiaXX", "InertiaYY", "InertiaZZ"],
+    ),
     (
         Output::Occupancy,
         "VIPE_Occupancy",
-        &["MassDriver", "MassFrontPassenger", "MassRearLeft", "MassRearCenter", "MassRearRight", "MassLuggage"],
+        &[
+            "MassDriver",
+            "MassFrontPassenger",
+            "MassRearLeft",
+            "MassRearCenter",
+            "MassRearRight",
+            "MassLuggage",
+        ],
     ),
     (
         Output::Uncertainty,
         "VIPE_Uncertainty",
-        &["SigmaVehicleMass", "SigmaCogX", "SigmaCogY", "SigmaCogZ", "SigmaInertiaXX", "SigmaInertiaYY", "SigmaInertiaZZ"],
+        &[
+            "SigmaVehicleMass",
+            "SigmaCogX",
+            "SigmaCogY",
+            "SigmaCogZ",
+            "SigmaInertiaXX",
+            "SigmaInertiaYY",
+            "SigmaInertiaZZ",
+        ],
     ),
 ];
 
@@ -214,20 +246,29 @@ pub struct Gateway {
     counters: Counters,
 }
 
-fn find_message<'a>(db: &'a Database, name: &str, role: &'static str) -> Result<(usize, &'a Message), GatewayError> {
+fn find_message<'a>(
+    db: &'a Database,
+    name: &str,
+    role: &'static str,
+) -> Result<(usize, &'a Message), GatewayError> {
     db.messages()
         .iter()
         .enumerate()
         .find(|(_, m)| m.name() == name)
-        .ok_or_else(|| GatewayError::MissingMessage { dbc: db.source_name().to_owned(), message: name.to_owned(), role })
+        .ok_or_else(|| GatewayError::MissingMessage {
+            dbc: db.source_name().to_owned(),
+            message: name.to_owned(),
+            role,
+        })
 }
 
 fn find_signal(db: &Database, m: &Message, name: &str) -> Result<usize, GatewayError> {
-    m.signal_index(name).ok_or_else(|| GatewayError::MissingSignal {
-        dbc: db.source_name().to_owned(),
-        message: m.name().to_owned(),
-        signal: name.to_owned(),
-    })
+    m.signal_index(name)
+        .ok_or_else(|| GatewayError::MissingSignal {
+            dbc: db.source_name().to_owned(),
+            message: m.name().to_owned(),
+            signal: name.to_owned(),
+        })
 }
 
 fn input_message(
@@ -272,29 +313,85 @@ fn input_message(
 impl Gateway {
     /// A gateway for `config`, reading with `input_db`, writing with
     /// `output_db`, drawing Monte Carlo samples from `rng`.
-    pub fn new(config: &Config, input_db: Database, output_db: Database, rng: ChaCha8Rng) -> Result<Self, GatewayError> {
+    pub fn new(
+        config: &Config,
+        input_db: Database,
+        output_db: Database,
+        rng: ChaCha8Rng,
+    ) -> Result<Self, GatewayError> {
         let c = &config.can;
         let s = &c.suspension;
-        let susp: Vec<_> = (0..4).map(|i| (s.signals[i].as_str(), Role::Length, s.scale[i], s.offset_m[i])).collect();
+        let susp: Vec<_> = (0..4)
+            .map(|i| {
+                (
+                    s.signals[i].as_str(),
+                    Role::Length,
+                    s.scale[i],
+                    s.offset_m[i],
+                )
+            })
+            .collect();
         let a = &c.acceleration;
-        let accel: Vec<_> = (0..3).map(|i| (a.signals[i].as_str(), Role::Acceleration, a.scale[i], a.offset_mps2[i])).collect();
+        let accel: Vec<_> = (0..3)
+            .map(|i| {
+                (
+                    a.signals[i].as_str(),
+                    Role::Acceleration,
+                    a.scale[i],
+                    a.offset_mps2[i],
+                )
+            })
+            .collect();
         let v = &c.vehicle_status;
-        let suspension = input_message(&input_db, &s.message, "suspension", &susp, s.alive_counter.as_deref())?;
-        let acceleration = input_message(&input_db, &a.message, "acceleration", &accel, a.alive_counter.as_deref())?;
-        let mut status = input_message(&input_db, &v.message, "vehicle_status", &[(v.speed_signal.as_str(), Role::Speed, 1.0, 0.0)], None)?;
+        let suspension = input_message(
+            &input_db,
+            &s.message,
+            "suspension",
+            &susp,
+            s.alive_counter.as_deref(),
+        )?;
+        let acceleration = input_message(
+            &input_db,
+            &a.message,
+            "acceleration",
+            &accel,
+            a.alive_counter.as_deref(),
+        )?;
+        let mut status = input_message(
+            &input_db,
+            &v.message,
+            "vehicle_status",
+            &[(v.speed_signal.as_str(), Role::Speed, 1.0, 0.0)],
+            None,
+        )?;
         // The door flag: a plain 0/1 signal, no unit.
         let (_, vm) = find_message(&input_db, &v.message, "vehicle_status")?;
-        status.signals.push(find_signal(&input_db, vm, &v.door_signal)?);
+        status
+            .signals
+            .push(find_signal(&input_db, vm, &v.door_signal)?);
         status.factor.push(1.0);
         status.offset.push(0.0);
 
         let mut outputs = Vec::new();
         for (output, name, signals) in OUTPUTS {
             let (message, m) = find_message(&output_db, name, "output")?;
-            let slots = signals.iter().map(|s| find_signal(&output_db, m, s)).collect::<Result<_, _>>()?;
-            outputs.push(OutputMessage { output, message, slots });
+            let slots = signals
+                .iter()
+                .map(|s| find_signal(&output_db, m, s))
+                .collect::<Result<_, _>>()?;
+            outputs.push(OutputMessage {
+                output,
+                message,
+                slots,
+            });
         }
-        let most_signals = input_db.messages().iter().chain(output_db.messages()).map(|m| m.signals().len()).max().unwrap_or(0);
+        let most_signals = input_db
+            .messages()
+            .iter()
+            .chain(output_db.messages())
+            .map(|m| m.signals().len())
+            .max()
+            .unwrap_or(0);
         Ok(Self {
             estimator: Estimator::new(config, rng)?,
             input_db,
@@ -351,7 +448,11 @@ impl Gateway {
                 return;
             }
             FrameKind::Remote => {
-                if self.inputs.iter().any(|m| m.id == frame.id && m.extended == frame.extended) {
+                if self
+                    .inputs
+                    .iter()
+                    .any(|m| m.id == frame.id && m.extended == frame.extended)
+                {
                     self.counters.remote += 1;
                 } else {
                     self.counters.unknown_id += 1;
@@ -360,22 +461,29 @@ impl Gateway {
             }
             FrameKind::Classic | FrameKind::Fd { .. } => {}
         }
-        let Some(which) = self.inputs.iter().position(|m| m.id == frame.id && m.extended == frame.extended) else {
+        let Some(which) = self
+            .inputs
+            .iter()
+            .position(|m| m.id == frame.id && m.extended == frame.extended)
+        else {
             self.counters.unknown_id += 1;
             return;
         };
+        let t_s = self.seconds(t_ns);
         let input = &mut self.inputs[which];
         let message = &self.input_db.messages()[input.message];
         if message.decode_into(frame.data(), &mut self.values).is_err() {
             self.counters.wrong_length += 1;
             return;
         }
-        let t_s = self.seconds(t_ns);
         let mut physical = [0.0; 4];
         for (k, &i) in input.signals.iter().enumerate() {
             physical[k] = self.values[i] * input.factor[k] + input.offset[k];
         }
-        if physical[..input.signals.len()].iter().any(|v| !v.is_finite()) {
+        if physical[..input.signals.len()]
+            .iter()
+            .any(|v| !v.is_finite())
+        {
             self.counters.decode_errors += 1;
             return;
         }
@@ -392,9 +500,16 @@ impl Gateway {
             }
         }
         let sample = match role {
-            Input::Suspension => Sample::Suspension { compression_m: physical },
-            Input::Acceleration => Sample::Acceleration { specific_force_mps2: [physical[0], physical[1], physical[2]] },
-            Input::Status => Sample::Status { speed_mps: physical[0], door_open: physical[1] >= 0.5 },
+            Input::Suspension => Sample::Suspension {
+                compression_m: physical,
+            },
+            Input::Acceleration => Sample::Acceleration {
+                specific_force_mps2: [physical[0], physical[1], physical[2]],
+            },
+            Input::Status => Sample::Status {
+                speed_mps: physical[0],
+                door_open: physical[1] >= 0.5,
+            },
         };
         self.counters.decoded += 1;
         self.estimator.handle_sample(t_s, sample);
@@ -433,11 +548,31 @@ impl Gateway {
         let m = &e.seats;
         for out in &self.outputs {
             let values: &[f64] = match out.output {
-                Output::Mass => &[e.vehicle_mass_kg, e.payload_mass_kg, f64::from(e.state.code()), alive],
+                Output::Mass => &[
+                    e.vehicle_mass_kg,
+                    e.payload_mass_kg,
+                    f64::from(e.state.code()),
+                    alive,
+                ],
                 Output::Cog => &[e.cog_x_m, e.cog_y_m, e.cog_z_m],
                 Output::Inertia => &[e.inertia_xx_kgm2, e.inertia_yy_kgm2, e.inertia_zz_kgm2],
-                Output::Occupancy => &[m.driver, m.front_passenger, m.rear_left, m.rear_center, m.rear_right, m.luggage],
-                Output::Uncertainty => &[s.vehicle_mass, s.cog_x, s.cog_y, s.cog_z, s.inertia_xx, s.inertia_yy, s.inertia_zz],
+                Output::Occupancy => &[
+                    m.driver,
+                    m.front_passenger,
+                    m.rear_left,
+                    m.rear_center,
+                    m.rear_right,
+                    m.luggage,
+                ],
+                Output::Uncertainty => &[
+                    s.vehicle_mass,
+                    s.cog_x,
+                    s.cog_y,
+                    s.cog_z,
+                    s.inertia_xx,
+                    s.inertia_yy,
+                    s.inertia_zz,
+                ],
             };
             let message = &self.output_db.messages()[out.message];
             // Signals the contract does not name (none in our DBC) stay at 0.

@@ -15,7 +15,12 @@ use rand_chacha::rand_core::SeedableRng;
 /// rear axle load R = m_s·(f_z·x_s + f_x·h_s)/WB, front F = m_s·f_z − R, roll
 /// moment m_s·(f_z·y_s − f_y·h_s) shared 60/40 front/rear, then each axle's
 /// two corners solved for spring + anti-roll bar by fixed-point iteration.
-fn static_compressions(config: &Config, model: &VehicleModel, loaded: &MassProperties, f: [f64; 3]) -> [f64; 4] {
+fn static_compressions(
+    config: &Config,
+    model: &VehicleModel,
+    loaded: &MassProperties,
+    f: [f64; 3],
+) -> [f64; 4] {
     let v = &config.vehicle;
     let e = &v.empty;
     let (muf, mur) = (e.unsprung_mass_front_kg, e.unsprung_mass_rear_kg);
@@ -32,7 +37,10 @@ fn static_compressions(config: &Config, model: &VehicleModel, loaded: &MassPrope
     let d_front = 2.0 * 0.6 * roll / v.track_front_m;
     let d_rear = 2.0 * 0.4 * roll / v.track_rear_m;
     let (spring_f, spring_r) = model.suspension().springs();
-    let axle = |spring: &inertiad::estimator::corner_force::SpringCharacteristic, k: f64, total: f64, diff: f64| {
+    let axle = |spring: &inertiad::estimator::corner_force::SpringCharacteristic,
+                k: f64,
+                total: f64,
+                diff: f64| {
         let (fl, fr) = ((total + diff) / 2.0, (total - diff) / 2.0);
         let (mut zl, mut zr) = (spring.compression_m(fl), spring.compression_m(fr));
         for _ in 0..200 {
@@ -41,25 +49,44 @@ fn static_compressions(config: &Config, model: &VehicleModel, loaded: &MassPrope
         }
         (zl, zr)
     };
-    let (fl, fr) = axle(spring_f, config.suspension.front.anti_roll_bar_n_per_m, front, d_front);
-    let (rl, rr) = axle(spring_r, config.suspension.rear.anti_roll_bar_n_per_m, rear, d_rear);
+    let (fl, fr) = axle(
+        spring_f,
+        config.suspension.front.anti_roll_bar_n_per_m,
+        front,
+        d_front,
+    );
+    let (rl, rr) = axle(
+        spring_r,
+        config.suspension.rear.anti_roll_bar_n_per_m,
+        rear,
+        d_rear,
+    );
     [fl, fr, rl, rr]
 }
 
 fn grade(percent: f64) -> [f64; 3] {
     let theta = (percent / 100.0).atan();
-    [STANDARD_GRAVITY_MPS2 * theta.sin(), 0.0, STANDARD_GRAVITY_MPS2 * theta.cos()]
+    [
+        STANDARD_GRAVITY_MPS2 * theta.sin(),
+        0.0,
+        STANDARD_GRAVITY_MPS2 * theta.cos(),
+    ]
 }
 
 /// Round trip: compose a known loaded vehicle → static compressions on an 8 %
 /// grade → steady-state estimate → the same vehicle. Configurations whose
 /// payload is determined by eqs. (3)–(5) (one to three occupied points) must
 /// come back to within round-off of the solver's tolerances: mass 0.01 kg,
-/// COG 0.1 mm, moments 0.5 kg·m², seat masses 0.5 kg (the prior's pull on a
-/// fully determined system with a 25 N corner-force sigma).
+/// COG 0.1 mm, moments 0.5 kg·m², seat masses 0.5 kg. The measurement model
+/// is made nearly exact for this (1 N corner forces, no occupant position
+/// spread): with the default 25 N the payload is known to about ±5 kg and the
+/// prior rightly pulls the seats by a few kg (see `noisy_measurement_...`).
 #[test]
 fn round_trip_on_a_grade() {
-    let config = Config::reference();
+    let mut config = Config::reference();
+    config.estimator.corner_force_sigma_n = 1.0;
+    config.estimator.specific_force_sigma_mps2 = 0.001;
+    config.estimator.occupant_position_sigma_m = 0.0;
     let model = VehicleModel::from_config(&config).unwrap();
     let cases: [(&str, [f64; 6]); 3] = [
         ("A", [82.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
@@ -75,17 +102,89 @@ fn round_trip_on_a_grade() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let e = steady_state(&model, z, f, &mut rng).unwrap();
         assert_eq!(e.state, EstimateState::Valid, "{name}");
-        assert!((e.vehicle_mass_kg - truth.mass_kg).abs() < 0.01, "{name}: mass {} vs {}", e.vehicle_mass_kg, truth.mass_kg);
-        assert!((e.cog_x_m + truth.cog_m.x).abs() < 1e-4, "{name}: x {} vs {}", e.cog_x_m, -truth.cog_m.x);
-        assert!((e.cog_y_m - truth.cog_m.y).abs() < 1e-4, "{name}: y {} vs {}", e.cog_y_m, truth.cog_m.y);
-        assert!((e.cog_z_m - truth.cog_m.z).abs() < 1e-4, "{name}: z {} vs {}", e.cog_z_m, truth.cog_m.z);
+        assert!(
+            (e.vehicle_mass_kg - truth.mass_kg).abs() < 0.01,
+            "{name}: mass {} vs {}",
+            e.vehicle_mass_kg,
+            truth.mass_kg
+        );
+        assert!(
+            (e.cog_x_m + truth.cog_m.x).abs() < 1e-4,
+            "{name}: x {} vs {}",
+            e.cog_x_m,
+            -truth.cog_m.x
+        );
+        assert!(
+            (e.cog_y_m - truth.cog_m.y).abs() < 1e-4,
+            "{name}: y {} vs {}",
+            e.cog_y_m,
+            truth.cog_m.y
+        );
+        assert!(
+            (e.cog_z_m - truth.cog_m.z).abs() < 1e-4,
+            "{name}: z {} vs {}",
+            e.cog_z_m,
+            truth.cog_m.z
+        );
         let d = truth.diagonal();
-        for (got, want) in [(e.inertia_xx_kgm2, d.x), (e.inertia_yy_kgm2, d.y), (e.inertia_zz_kgm2, d.z)] {
+        for (got, want) in [
+            (e.inertia_xx_kgm2, d.x),
+            (e.inertia_yy_kgm2, d.y),
+            (e.inertia_zz_kgm2, d.z),
+        ] {
             assert!((got - want).abs() < 0.5, "{name}: inertia {got} vs {want}");
         }
         for (got, want) in e.seats.as_array().iter().zip(seats) {
-            assert!((got - want).abs() < 0.5, "{name}: seats {:?} vs {seats:?}", e.seats);
+            assert!(
+                (got - want).abs() < 0.5,
+                "{name}: seats {:?} vs {seats:?}",
+                e.seats
+            );
         }
+    }
+}
+
+/// With the default measurement noise the same loads still come back within
+/// their stated 1-sigma, times 3 (a 0.3 % chance per value of a false alarm
+/// for a Gaussian), and the seat masses within 3 sigma as well.
+#[test]
+fn noisy_measurement_model_stays_within_its_sigma() {
+    let config = Config::reference();
+    let model = VehicleModel::from_config(&config).unwrap();
+    let seats = [82.0, 68.0, 60.0, 0.0, 0.0, 0.0];
+    let truth = model.compose(&seats);
+    let g = [0.0, 0.0, STANDARD_GRAVITY_MPS2];
+    let z = static_compressions(&config, &model, &truth, g);
+    let e = steady_state(&model, z, g, &mut ChaCha8Rng::seed_from_u64(7)).unwrap();
+    let s = &e.sigma;
+    assert!(
+        s.vehicle_mass > 1.0 && s.inertia_xx > 0.5,
+        "sigmas are not vacuous: {s:?}"
+    );
+    assert!(
+        (e.cog_z_m - truth.cog_m.z).abs() < 3.0 * s.cog_z,
+        "{} vs {} ± {}",
+        e.cog_z_m,
+        truth.cog_m.z,
+        s.cog_z
+    );
+    let d = truth.diagonal();
+    for (got, want, sigma) in [
+        (e.inertia_xx_kgm2, d.x, s.inertia_xx),
+        (e.inertia_yy_kgm2, d.y, s.inertia_yy),
+        (e.inertia_zz_kgm2, d.z, s.inertia_zz),
+    ] {
+        assert!(
+            (got - want).abs() < 3.0 * sigma,
+            "{got} vs {want} ± {sigma}"
+        );
+    }
+    let sigma_seats = s.seats.as_array();
+    for ((got, want), sigma) in e.seats.as_array().iter().zip(seats).zip(sigma_seats) {
+        assert!(
+            (got - want).abs() < 3.0 * sigma.max(0.1),
+            "{got} vs {want} ± {sigma}"
+        );
     }
 }
 
@@ -95,13 +194,30 @@ fn round_trip_on_a_grade() {
 fn empty_vehicle_sits_where_the_reference_says() {
     let config = Config::reference();
     let model = VehicleModel::from_config(&config).unwrap();
-    let z = static_compressions(&config, &model, model.empty(), [0.0, 0.0, STANDARD_GRAVITY_MPS2]);
-    // ±0.3 mm: the reference figures are rounded and ignore the 4 mm COG offset.
-    assert!((z[0] * 1e3 + 3.4).abs() < 0.3 && (z[1] * 1e3 + 3.4).abs() < 0.3, "{z:?}");
-    assert!((z[2] * 1e3 + 13.6).abs() < 0.3 && (z[3] * 1e3 + 13.6).abs() < 0.3, "{z:?}");
-    let e = steady_state(&model, z, [0.0, 0.0, STANDARD_GRAVITY_MPS2], &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    let z = static_compressions(
+        &config,
+        &model,
+        model.empty(),
+        [0.0, 0.0, STANDARD_GRAVITY_MPS2],
+    );
+    // Axle means within 0.1 mm (the reference figures are rounded to 0.1 mm);
+    // the 4 mm COG offset to the left makes the left corners sit lower.
+    assert!(((z[0] + z[1]) / 2.0 * 1e3 + 3.4).abs() < 0.1, "{z:?}");
+    assert!(((z[2] + z[3]) / 2.0 * 1e3 + 13.6).abs() < 0.1, "{z:?}");
+    assert!(z[0] > z[1] && z[2] > z[3], "{z:?}");
+    let e = steady_state(
+        &model,
+        z,
+        [0.0, 0.0, STANDARD_GRAVITY_MPS2],
+        &mut ChaCha8Rng::seed_from_u64(1),
+    )
+    .unwrap();
     assert!(e.payload_mass_kg.abs() < 0.01);
-    assert!(e.seats.as_array().iter().all(|&m| m.abs() < 1e-9), "{:?}", e.seats);
+    assert!(
+        e.seats.as_array().iter().all(|&m| m.abs() < 1e-9),
+        "{:?}",
+        e.seats
+    );
 }
 
 fn drive(allocator: AllocatorChoice, seed: u64) -> Vec<String> {
@@ -117,8 +233,18 @@ fn drive(allocator: AllocatorChoice, seed: u64) -> Vec<String> {
         let t = f64::from(k) * 0.01;
         // A deterministic wobble so the filters have something to do.
         let w = 0.002 * (f64::from(k) * 0.37).sin();
-        est.handle_sample(t, Sample::Suspension { compression_m: z.map(|v| v + w) });
-        est.handle_sample(t, Sample::Acceleration { specific_force_mps2: [0.1 * w, 0.0, STANDARD_GRAVITY_MPS2] });
+        est.handle_sample(
+            t,
+            Sample::Suspension {
+                compression_m: z.map(|v| v + w),
+            },
+        );
+        est.handle_sample(
+            t,
+            Sample::Acceleration {
+                specific_force_mps2: [0.1 * w, 0.0, STANDARD_GRAVITY_MPS2],
+            },
+        );
         if k % 10 == 0 {
             out.push(serde_json::to_string(&est.update(t)).unwrap());
         }
@@ -129,9 +255,18 @@ fn drive(allocator: AllocatorChoice, seed: u64) -> Vec<String> {
 /// Same inputs and seed, same bits; another seed changes Monte Carlo draws.
 #[test]
 fn determinism() {
-    assert_eq!(drive(AllocatorChoice::MonteCarlo, 3), drive(AllocatorChoice::MonteCarlo, 3));
-    assert_eq!(drive(AllocatorChoice::Exact, 3), drive(AllocatorChoice::Exact, 9));
-    assert_ne!(drive(AllocatorChoice::MonteCarlo, 3), drive(AllocatorChoice::MonteCarlo, 4));
+    assert_eq!(
+        drive(AllocatorChoice::MonteCarlo, 3),
+        drive(AllocatorChoice::MonteCarlo, 3)
+    );
+    assert_eq!(
+        drive(AllocatorChoice::Exact, 3),
+        drive(AllocatorChoice::Exact, 9)
+    );
+    assert_ne!(
+        drive(AllocatorChoice::MonteCarlo, 3),
+        drive(AllocatorChoice::MonteCarlo, 4)
+    );
 }
 
 /// States: INIT while settling, VALID when steady, DEGRADED with a reason when
@@ -149,12 +284,23 @@ fn states_timeouts_and_load_change() {
     let z_after = static_compressions(&config, &model, &after, g);
     let mut est = Estimator::new(&config, ChaCha8Rng::seed_from_u64(1)).unwrap();
     let mut t = 0.0;
-    let mut step = |est: &mut Estimator, t: &mut f64, z: [f64; 4], susp: bool| {
+    let step = |est: &mut Estimator, t: &mut f64, z: [f64; 4], susp: bool| {
         if susp {
             est.handle_sample(*t, Sample::Suspension { compression_m: z });
         }
-        est.handle_sample(*t, Sample::Acceleration { specific_force_mps2: g });
-        est.handle_sample(*t, Sample::Status { speed_mps: 0.0, door_open: false });
+        est.handle_sample(
+            *t,
+            Sample::Acceleration {
+                specific_force_mps2: g,
+            },
+        );
+        est.handle_sample(
+            *t,
+            Sample::Status {
+                speed_mps: 0.0,
+                door_open: false,
+            },
+        );
         let e = est.update(*t);
         *t += 0.01;
         e
@@ -172,7 +318,10 @@ fn states_timeouts_and_load_change() {
     for _ in 0..12 {
         e = step(&mut est, &mut t, z_before, false);
     }
-    assert_eq!((e.state, e.reason), (EstimateState::Degraded, Some(StateReason::SuspensionStale)));
+    assert_eq!(
+        (e.state, e.reason),
+        (EstimateState::Degraded, Some(StateReason::SuspensionStale))
+    );
     for _ in 0..10 {
         e = step(&mut est, &mut t, z_before, true);
     }

@@ -122,7 +122,14 @@ impl SeatMasses {
     /// rear centre, rear right, luggage), without fuel.
     #[must_use]
     pub fn as_array(&self) -> [f64; 6] {
-        [self.driver, self.front_passenger, self.rear_left, self.rear_center, self.rear_right, self.luggage]
+        [
+            self.driver,
+            self.front_passenger,
+            self.rear_left,
+            self.rear_center,
+            self.rear_right,
+            self.luggage,
+        ]
     }
 
     /// From the allocation order (a 7th value, if present, is fuel).

@@ -123,7 +123,11 @@ impl Estimator {
         let model = VehicleModel::from_config(config)?;
         let fc = config.estimator.filter_cutoff_hz;
         let c = &config.can;
-        let cycle_s = [c.suspension.cycle_s, c.acceleration.cycle_s, c.vehicle_status.cycle_s];
+        let cycle_s = [
+            c.suspension.cycle_s,
+            c.acceleration.cycle_s,
+            c.vehicle_status.cycle_s,
+        ];
         let h0 = model.sprung_cog_height_m(model.empty());
         Ok(Self {
             settings: config.estimator.state.clone(),
@@ -167,12 +171,17 @@ impl Estimator {
                 self.suspension_fast.update(t_s, compression_m);
                 self.watch_for_load_change(t_s);
             }
-            Sample::Acceleration { specific_force_mps2 } => {
+            Sample::Acceleration {
+                specific_force_mps2,
+            } => {
                 self.last_seen_s[Input::Acceleration as usize] = Some(t_s);
                 self.acceleration.update(t_s, specific_force_mps2);
                 self.acceleration_fast.update(t_s, specific_force_mps2);
             }
-            Sample::Status { speed_mps, door_open } => {
+            Sample::Status {
+                speed_mps,
+                door_open,
+            } => {
                 self.last_seen_s[Input::Status as usize] = Some(t_s);
                 if !speed_mps.is_finite() {
                     return;
@@ -197,8 +206,11 @@ impl Estimator {
     /// the slow one while the vehicle stands (DESIGN.md 3.8): restart the slow
     /// filters from the fast ones rather than wait out the 0.3 Hz filter.
     fn watch_for_load_change(&mut self, t_s: f64) {
-        let standing = self.speed_mps.is_none_or(|v| v.abs() < STANDSTILL_SPEED_MPS);
-        let (Some(slow), Some(fast)) = (self.suspension.output(), self.suspension_fast.output()) else {
+        let standing = self
+            .speed_mps
+            .is_none_or(|v| v.abs() < STANDSTILL_SPEED_MPS);
+        let (Some(slow), Some(fast)) = (self.suspension.output(), self.suspension_fast.output())
+        else {
             return;
         };
         let step = fast.iter().sum::<f64>() / 4.0 - slow.iter().sum::<f64>() / 4.0;
@@ -233,7 +245,11 @@ impl Estimator {
     /// Recompute the estimate at `now_s` (call every update period).
     pub fn update(&mut self, now_s: f64) -> Estimate {
         let Some(compression) = self.suspension.output() else {
-            return self.publish(now_s, EstimateState::Init, Some(StateReason::WaitingForInputs));
+            return self.publish(
+                now_s,
+                EstimateState::Init,
+                Some(StateReason::WaitingForInputs),
+            );
         };
         let accel_ok = self.acceleration.is_started() && !self.stale(Input::Acceleration, now_s);
         let specific_force = match self.acceleration.output() {
@@ -251,21 +267,32 @@ impl Estimator {
             degraded = Some(StateReason::AccelerationInvalid);
         }
         let f_norm = specific_force.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if degraded.is_none() && (f_norm - STANDARD_GRAVITY_MPS2).abs() > self.settings.max_specific_force_error_mps2 {
+        if degraded.is_none()
+            && (f_norm - STANDARD_GRAVITY_MPS2).abs() > self.settings.max_specific_force_error_mps2
+        {
             degraded = Some(StateReason::SpecificForceImplausible);
         }
 
         // A stale suspension holds the last estimate: new numbers would come
         // from a frozen filter.
         if degraded != Some(StateReason::SuspensionStale) {
-            match self.model.weigh(compression, specific_force, self.sprung_cog_height_m, self.sprung_cog_height_sigma_m) {
+            match self.model.weigh(
+                compression,
+                specific_force,
+                self.sprung_cog_height_m,
+                self.sprung_cog_height_sigma_m,
+            ) {
                 Ok((weighing, outside)) => {
                     if outside && degraded.is_none() {
                         degraded = Some(StateReason::DisplacementOutOfRange);
                     }
                     let solution = self.model.solve(&weighing, &mut self.rng);
                     if !solution_is_finite(&solution) {
-                        return self.publish(now_s, EstimateState::Fault, Some(StateReason::NotFinite));
+                        return self.publish(
+                            now_s,
+                            EstimateState::Fault,
+                            Some(StateReason::NotFinite),
+                        );
                     }
                     self.feed_back(&solution);
                     self.track_steadiness(now_s, solution.weighing.mass_kg);
@@ -276,7 +303,9 @@ impl Estimator {
         }
         if let Some(s) = &self.last {
             let payload = s.weighing.mass_kg - self.model.empty().mass_kg;
-            if degraded.is_none() && !(self.settings.payload_min_kg..=self.settings.payload_max_kg).contains(&payload) {
+            if degraded.is_none()
+                && !(self.settings.payload_min_kg..=self.settings.payload_max_kg).contains(&payload)
+            {
                 degraded = Some(StateReason::PayloadImplausible);
             }
         }
@@ -288,9 +317,14 @@ impl Estimator {
             (EstimateState::Degraded, Some(r))
         } else if self.door_open {
             (EstimateState::Converging, Some(StateReason::DoorOpen))
-        } else if self.restarted_s.is_some_and(|t| now_s - t < self.settings.hold_time_s + self.settings.settle_time_s) {
+        } else if self
+            .restarted_s
+            .is_some_and(|t| now_s - t < self.settings.hold_time_s + self.settings.settle_time_s)
+        {
             (EstimateState::Converging, Some(self.restart_reason))
-        } else if now_s - self.unsteady_s < self.settings.hold_time_s || now_s - first < self.settings.settle_time_s + self.settings.hold_time_s {
+        } else if now_s - self.unsteady_s < self.settings.hold_time_s
+            || now_s - first < self.settings.settle_time_s + self.settings.hold_time_s
+        {
             (EstimateState::Converging, Some(StateReason::Moving))
         } else {
             (EstimateState::Valid, None)
@@ -301,7 +335,8 @@ impl Estimator {
     /// Eq. (1), (2): the COG height in the balance is the previous estimate's.
     fn feed_back(&mut self, s: &Solution) {
         self.sprung_cog_height_m = self.model.sprung_cog_height_m(&s.loaded);
-        let sprung_share = s.loaded.mass_kg / (s.loaded.mass_kg - self.model.geometry().unsprung_mass_kg());
+        let sprung_share =
+            s.loaded.mass_kg / (s.loaded.mass_kg - self.model.geometry().unsprung_mass_kg());
         self.sprung_cog_height_sigma_m = s.sigma.cog_z * sprung_share;
     }
 

@@ -6,7 +6,9 @@
 //! 3.1–3.4), and the propagation of uncertainty through it. Does not own
 //! filtering, timing or the estimate state ([`super::Estimator`]).
 
-use super::allocation::{AllocationPoint, AllocationPointKind, Allocator, PayloadMeasurement, PriorComponent};
+use super::allocation::{
+    AllocationPoint, AllocationPointKind, Allocator, PayloadMeasurement, PriorComponent,
+};
 use super::corner_force::SuspensionModel;
 use super::estimate::{SeatMasses, Sigma};
 use super::luggage::LuggageBox;
@@ -95,9 +97,20 @@ fn prior_of(components: &[config::PriorComponent]) -> Vec<PriorComponent> {
         .iter()
         .map(|c| match *c {
             config::PriorComponent::Empty { weight } => PriorComponent::Empty { weight },
-            config::PriorComponent::Normal { weight, mean_kg, sigma_kg, min_kg, max_kg, .. } => {
-                PriorComponent::Gaussian { weight, mean_kg, sigma_kg, min_kg, max_kg }
-            }
+            config::PriorComponent::Normal {
+                weight,
+                mean_kg,
+                sigma_kg,
+                min_kg,
+                max_kg,
+                ..
+            } => PriorComponent::Gaussian {
+                weight,
+                mean_kg,
+                sigma_kg,
+                min_kg,
+                max_kg,
+            },
         })
         .collect()
 }
@@ -108,7 +121,10 @@ fn prior_of(components: &[config::PriorComponent]) -> Vec<PriorComponent> {
 fn occupied_mean_kg(prior: &[config::PriorComponent]) -> f64 {
     let (mut w, mut wm) = (0.0, 0.0);
     for c in prior {
-        if let config::PriorComponent::Normal { weight, mean_kg, .. } = c {
+        if let config::PriorComponent::Normal {
+            weight, mean_kg, ..
+        } = c
+        {
             w += weight;
             wm += weight * mean_kg;
         }
@@ -129,7 +145,13 @@ impl VehicleModel {
             },
         })?;
         let a = &c.allocation;
-        let seats = [&a.driver, &a.front_passenger, &a.rear_left, &a.rear_center, &a.rear_right];
+        let seats = [
+            &a.driver,
+            &a.front_passenger,
+            &a.rear_left,
+            &a.rear_center,
+            &a.rear_right,
+        ];
         let kinds = [
             AllocationPointKind::Driver,
             AllocationPointKind::FrontPassenger,
@@ -141,7 +163,12 @@ impl VehicleModel {
         let mut points = Vec::with_capacity(7);
         for ((seat, kind), h) in seats.iter().zip(kinds).zip(&h_points_m) {
             let cog = h + occupants.cog_offset_m(occupied_mean_kg(&seat.prior));
-            points.push(AllocationPoint { kind, x_m: cog.x, y_m: cog.y, prior: prior_of(&seat.prior) });
+            points.push(AllocationPoint {
+                kind,
+                x_m: cog.x,
+                y_m: cog.y,
+                prior: prior_of(&seat.prior),
+            });
         }
         let l = &a.luggage;
         let luggage = LuggageBox::new(
@@ -179,7 +206,9 @@ impl VehicleModel {
         let e = &c.estimator;
         let allocator = match e.allocator {
             AllocatorChoice::Exact => Allocator::exact(&points)?,
-            AllocatorChoice::MonteCarlo => Allocator::monte_carlo(&points, e.monte_carlo_experiments)?,
+            AllocatorChoice::MonteCarlo => {
+                Allocator::monte_carlo(&points, e.monte_carlo_experiments)?
+            }
         };
         let empty = &c.vehicle.empty;
         Ok(Self {
@@ -195,7 +224,11 @@ impl VehicleModel {
             luggage,
             fuel_mode: f.mode,
             fuel_tank_m,
-            fuel_known_delta_kg: if f.mode == FuelMode::Known { f.known_delta_kg() } else { 0.0 },
+            fuel_known_delta_kg: if f.mode == FuelMode::Known {
+                f.known_delta_kg()
+            } else {
+                0.0
+            },
             points,
             allocator,
             uncertainty: Uncertainty {
@@ -253,12 +286,22 @@ impl VehicleModel {
         let (forces, outside) = self.suspension.corner_forces_n(compression_m);
         let g = &self.geometry;
         let solve = |u: &[f64; 8]| -> Result<Vector3<f64>, BalanceError> {
-            let s = moment_balance::sprung_body(g, [u[0], u[1], u[2], u[3]], [u[4], u[5], u[6]], u[7])?;
+            let s =
+                moment_balance::sprung_body(g, [u[0], u[1], u[2], u[3]], [u[4], u[5], u[6]], u[7])?;
             let (m, x, y) = moment_balance::whole_vehicle(g, &s);
             Ok(Vector3::new(m, x, y))
         };
         let f = specific_force_mps2;
-        let u0 = [forces[0], forces[1], forces[2], forces[3], f[0], f[1], f[2], sprung_cog_height_m];
+        let u0 = [
+            forces[0],
+            forces[1],
+            forces[2],
+            forces[3],
+            f[0],
+            f[1],
+            f[2],
+            sprung_cog_height_m,
+        ];
         let y0 = solve(&u0)?;
         let u = &self.uncertainty;
         let sigmas = [
@@ -302,17 +345,26 @@ impl VehicleModel {
         let e = &self.empty;
         let fuel = self.fuel_known_delta_kg;
         let mass_kg = w.mass_kg - e.mass_kg - fuel;
-        let moment_x_kgm = w.mass_kg * w.cog_x_m - e.mass_kg * e.cog_m.x - fuel * self.fuel_tank_m.x;
-        let moment_y_kgm = w.mass_kg * w.cog_y_m - e.mass_kg * e.cog_m.y - fuel * self.fuel_tank_m.y;
+        let moment_x_kgm =
+            w.mass_kg * w.cog_x_m - e.mass_kg * e.cog_m.x - fuel * self.fuel_tank_m.x;
+        let moment_y_kgm =
+            w.mass_kg * w.cog_y_m - e.mass_kg * e.cog_m.y - fuel * self.fuel_tank_m.y;
         // d(m_p, M_x, M_y)/d(m, x, y).
-        let j = Matrix3::new(1.0, 0.0, 0.0, w.cog_x_m, w.mass_kg, 0.0, w.cog_y_m, 0.0, w.mass_kg);
+        let j = Matrix3::new(
+            1.0, 0.0, 0.0, w.cog_x_m, w.mass_kg, 0.0, w.cog_y_m, 0.0, w.mass_kg,
+        );
         let mut covariance = j * w.covariance * j.transpose();
         // Where each kilogram of payload really sits is known only to
         // occupant_position_sigma_m: widen the moments accordingly.
         let spread = (mass_kg.abs() * self.uncertainty.occupant_position_sigma_m).powi(2);
         covariance[(1, 1)] += spread;
         covariance[(2, 2)] += spread;
-        PayloadMeasurement { mass_kg, moment_x_kgm, moment_y_kgm, covariance }
+        PayloadMeasurement {
+            mass_kg,
+            moment_x_kgm,
+            moment_y_kgm,
+            covariance,
+        }
     }
 
     /// The loaded vehicle for masses at the allocation points (allocation
@@ -357,7 +409,12 @@ impl VehicleModel {
         // occupant model's own errors, independent per occupant.
         const OUT: usize = 4; // z, Ixx, Iyy, Izz
         let outputs = |p: &MassProperties| {
-            SMatrix::<f64, OUT, 1>::new(p.cog_m.z, p.inertia_kgm2[(0, 0)], p.inertia_kgm2[(1, 1)], p.inertia_kgm2[(2, 2)])
+            SMatrix::<f64, OUT, 1>::new(
+                p.cog_m.z,
+                p.inertia_kgm2[(0, 0)],
+                p.inertia_kgm2[(1, 1)],
+                p.inertia_kgm2[(2, 2)],
+            )
         };
         let y0 = outputs(&loaded);
         let mut jac = [SMatrix::<f64, OUT, 1>::zeros(); 7];

@@ -53,10 +53,19 @@ pub fn dispatch(cli: Cli) -> Result<(), ShellError> {
     match cli.command {
         Command::CheckConfig { config } => {
             let loaded = load::config_or_default(config.as_deref())?;
-            println!("{}: ok ({})", loaded.source_name(), loaded.config.vehicle.name);
+            println!(
+                "{}: ok ({})",
+                loaded.source_name(),
+                loaded.config.vehicle.name
+            );
             Ok(())
         }
-        Command::Static { config, disp, accel, json } => {
+        Command::Static {
+            config,
+            disp,
+            accel,
+            json,
+        } => {
             let loaded = load::config_or_default(config.as_deref())?;
             let disp_mm = [disp[0], disp[1], disp[2], disp[3]];
             let accel = accel.map(|a| [a[0], a[1], a[2]]);

@@ -19,7 +19,10 @@ pub struct LoadedConfig {
 impl LoadedConfig {
     /// A name for messages: the path, or `<builtin reference vehicle>`.
     pub fn source_name(&self) -> String {
-        self.path.as_ref().map_or_else(|| "<builtin reference vehicle>".to_owned(), |p| p.display().to_string())
+        self.path.as_ref().map_or_else(
+            || "<builtin reference vehicle>".to_owned(),
+            |p| p.display().to_string(),
+        )
     }
 }
 
@@ -28,9 +31,12 @@ impl LoadedConfig {
 pub fn config_or_default(path: Option<&Path>) -> Result<LoadedConfig, ShellError> {
     match path {
         Some(p) => config_from(p),
-        None if Path::new(DEFAULT_CONFIG_PATH).exists() => config_from(Path::new(DEFAULT_CONFIG_PATH)),
+        None if Path::new(DEFAULT_CONFIG_PATH).exists() => {
+            config_from(Path::new(DEFAULT_CONFIG_PATH))
+        }
         None => Ok(LoadedConfig {
-            config: Config::from_toml_str(REFERENCE_TOML, "<builtin>").map_err(|e| ShellError::Internal(e.to_string()))?,
+            config: Config::from_toml_str(REFERENCE_TOML, "<builtin>")
+                .map_err(|e| ShellError::Internal(e.to_string()))?,
             path: None,
         }),
     }
@@ -40,7 +46,8 @@ pub fn config_or_default(path: Option<&Path>) -> Result<LoadedConfig, ShellError
 pub fn config_from(path: &Path) -> Result<LoadedConfig, ShellError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| ShellError::Config(format!("{}: cannot read: {e}", path.display())))?;
-    let config = Config::from_toml_str(&text, &path.display().to_string()).map_err(|e| ShellError::Config(e.to_string()))?;
+    let config = Config::from_toml_str(&text, &path.display().to_string())
+        .map_err(|e| ShellError::Config(e.to_string()))?;
     Ok(LoadedConfig {
         config,
         path: Some(path.to_owned()),

@@ -10,19 +10,32 @@ use rand_chacha::rand_core::SeedableRng;
 use std::fmt::Write as _;
 
 /// Estimate from compressions in mm and an optional specific force in m/s².
-pub fn run(loaded: &LoadedConfig, disp_mm: [f64; 4], accel: Option<[f64; 3]>, json: bool) -> Result<(), ShellError> {
-    if let Some(bad) = disp_mm.iter().chain(accel.iter().flatten()).find(|v| !v.is_finite()) {
-        return Err(ShellError::Data(format!("--disp/--accel: {bad} is not a number")));
+pub fn run(
+    loaded: &LoadedConfig,
+    disp_mm: [f64; 4],
+    accel: Option<[f64; 3]>,
+    json: bool,
+) -> Result<(), ShellError> {
+    if let Some(bad) = disp_mm
+        .iter()
+        .chain(accel.iter().flatten())
+        .find(|v| !v.is_finite())
+    {
+        return Err(ShellError::Data(format!(
+            "--disp/--accel: {bad} is not a number"
+        )));
     }
     let config = &loaded.config;
-    let model = VehicleModel::from_config(config).map_err(|e| ShellError::Config(format!("{}: {e}", loaded.source_name())))?;
+    let model = VehicleModel::from_config(config)
+        .map_err(|e| ShellError::Config(format!("{}: {e}", loaded.source_name())))?;
     let compression_m = disp_mm.map(|v| v / 1000.0);
     let specific_force = accel.unwrap_or([0.0, 0.0, STANDARD_GRAVITY_MPS2]);
     let mut rng = ChaCha8Rng::seed_from_u64(config.estimator.seed);
     let estimate = steady_state(&model, compression_m, specific_force, &mut rng)
         .map_err(|e| ShellError::Data(format!("cannot estimate from these inputs: {e}")))?;
     if json {
-        let line = serde_json::to_string(&estimate).map_err(|e| ShellError::Internal(e.to_string()))?;
+        let line =
+            serde_json::to_string(&estimate).map_err(|e| ShellError::Internal(e.to_string()))?;
         println!("{line}");
     } else {
         print!("{}", table(&estimate, &loaded.source_name()));
@@ -36,12 +49,31 @@ pub fn table(e: &Estimate, source: &str) -> String {
     let s = &e.sigma;
     let mut out = String::new();
     let _ = writeln!(out, "steady-state estimate ({source})");
-    let _ = writeln!(out, "  state          {}{}", e.state, e.reason.map(|r| format!(" ({r:?})")).unwrap_or_default());
+    let _ = writeln!(
+        out,
+        "  state          {}{}",
+        e.state,
+        e.reason.map(|r| format!(" ({r:?})")).unwrap_or_default()
+    );
     let row = |out: &mut String, name: &str, v: f64, sigma: f64, unit: &str, prec: usize| {
         let _ = writeln!(out, "  {name:<14} {v:>10.prec$} {unit:<6} ± {sigma:.prec$}");
     };
-    row(&mut out, "vehicle mass", e.vehicle_mass_kg, s.vehicle_mass, "kg", 1);
-    row(&mut out, "payload mass", e.payload_mass_kg, s.payload_mass, "kg", 1);
+    row(
+        &mut out,
+        "vehicle mass",
+        e.vehicle_mass_kg,
+        s.vehicle_mass,
+        "kg",
+        1,
+    );
+    row(
+        &mut out,
+        "payload mass",
+        e.payload_mass_kg,
+        s.payload_mass,
+        "kg",
+        1,
+    );
     row(&mut out, "COG x", e.cog_x_m, s.cog_x, "m", 4);
     row(&mut out, "COG y", e.cog_y_m, s.cog_y, "m", 4);
     row(&mut out, "COG z", e.cog_z_m, s.cog_z, "m", 4);
@@ -62,7 +94,11 @@ pub fn table(e: &Estimate, source: &str) -> String {
         let _ = writeln!(out, "    {name:<16} {v:>7.1} kg ± {sigma:.1}");
     }
     if let (Some(v), Some(sigma)) = (m.fuel, sm.fuel) {
-        let _ = writeln!(out, "    {:<16} {v:>+7.1} kg ± {sigma:.1}", "fuel (vs empty)");
+        let _ = writeln!(
+            out,
+            "    {:<16} {v:>+7.1} kg ± {sigma:.1}",
+            "fuel (vs empty)"
+        );
     }
     out
 }
