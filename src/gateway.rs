@@ -518,7 +518,9 @@ impl Gateway {
     /// Run every update due at or before `now_ns`.
     pub fn handle_timeout(&mut self, now_ns: u64) {
         while let Some(due) = self.next_update_ns.filter(|&d| d <= now_ns) {
-            let estimate = self.estimator.update(self.seconds(due));
+            let mut estimate = self.estimator.update(self.seconds(due));
+            // Published on the input's own time base (DESIGN.md 5).
+            estimate.t_s = Some(due as f64 * 1e-9);
             self.broadcast(due, &estimate);
             self.estimates.push_back(estimate);
             self.next_update_ns = Some(due + self.period_ns);

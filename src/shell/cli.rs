@@ -1,6 +1,6 @@
 //! The command line (DESIGN.md section 5), clap-style.
 
-use super::{ShellError, load, static_cmd};
+use super::{ShellError, decode, load, replay, static_cmd};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -40,6 +40,48 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run the estimator over a candump log (`candump -l` format) as fast as
+    /// the CPU allows: the broadcast frames as a candump log on the input's
+    /// time base, estimates as JSON lines.
+    Replay {
+        /// Configuration file (default as for check-config).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Write the `VIPE_*` frames to this candump log.
+        #[arg(long, short, value_name = "OUT.log")]
+        output: Option<PathBuf>,
+        /// Interface name in the written log (default: can.output_interface).
+        #[arg(long, value_name = "NAME")]
+        interface: Option<String>,
+        /// One JSON object per estimate on standard output.
+        #[arg(long)]
+        json: bool,
+        /// Draw the estimates over time into an SVG file.
+        #[arg(long, value_name = "FILE.svg")]
+        plot: Option<PathBuf>,
+        /// The true values (a `simulate` truth JSON), for the plot and summary.
+        #[arg(long, value_name = "TRUTH.json")]
+        truth: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+        /// The candump log (`-` for standard input).
+        #[arg(value_name = "IN.log")]
+        input: PathBuf,
+    },
+    /// Decode a candump log or standard input with DBC files, like
+    /// `cantools decode`.
+    Decode {
+        /// A DBC file; repeat for several, tried in order for each frame.
+        #[arg(long, value_name = "FILE", required = true)]
+        dbc: Vec<PathBuf>,
+        /// One JSON object per frame: t, id, message, signals.
+        #[arg(long)]
+        json: bool,
+        /// The log (default: standard input).
+        #[arg(value_name = "LOG")]
+        log: Option<PathBuf>,
+    },
 }
 
 /// Parse the process arguments (exits with 2 on bad usage).
@@ -71,5 +113,30 @@ pub fn dispatch(cli: Cli) -> Result<(), ShellError> {
             let accel = accel.map(|a| [a[0], a[1], a[2]]);
             static_cmd::run(&loaded, disp_mm, accel, json)
         }
+        Command::Replay {
+            config,
+            output,
+            interface,
+            json,
+            plot,
+            truth,
+            quiet,
+            input,
+        } => {
+            let loaded = load::config_or_default(config.as_deref())?;
+            replay::run(
+                &loaded,
+                &replay::ReplayOptions {
+                    input,
+                    output,
+                    interface,
+                    json,
+                    plot,
+                    truth,
+                    quiet,
+                },
+            )
+        }
+        Command::Decode { dbc, json, log } => decode::run(&dbc, log.as_ref(), json),
     }
 }

@@ -1,6 +1,7 @@
 //! Reading configuration files and handing their text to the core.
 
 use super::ShellError;
+use crate::codec::Database;
 use crate::config::{Config, REFERENCE_TOML};
 use std::path::{Path, PathBuf};
 
@@ -52,4 +53,40 @@ pub fn config_from(path: &Path) -> Result<LoadedConfig, ShellError> {
         config,
         path: Some(path.to_owned()),
     })
+}
+
+/// The reference vehicle's input DBC, embedded for the built-in configuration.
+pub const REFERENCE_INPUT_DBC: &str = include_str!("../../dbc/reference_vehicle.dbc");
+/// The daemon's output DBC, embedded for the built-in configuration.
+pub const REFERENCE_OUTPUT_DBC: &str = include_str!("../../dbc/inertiad.dbc");
+
+/// Load one DBC file.
+pub fn dbc_from(path: &Path) -> Result<Database, ShellError> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| ShellError::Config(format!("{}: cannot read: {e}", path.display())))?;
+    Database::from_dbc_bytes(&bytes, &path.display().to_string())
+        .map_err(|e| ShellError::Config(e.to_string()))
+}
+
+/// The input and output DBCs of a configuration: its `can.input_dbc` and
+/// `can.output_dbc`, relative to the configuration file's folder; the
+/// embedded copies for the built-in configuration.
+pub fn dbcs(loaded: &LoadedConfig) -> Result<(Database, Database), ShellError> {
+    match &loaded.path {
+        None => {
+            let input = Database::from_dbc_str(REFERENCE_INPUT_DBC, "dbc/reference_vehicle.dbc")
+                .map_err(|e| ShellError::Internal(e.to_string()))?;
+            let output = Database::from_dbc_str(REFERENCE_OUTPUT_DBC, "dbc/inertiad.dbc")
+                .map_err(|e| ShellError::Internal(e.to_string()))?;
+            Ok((input, output))
+        }
+        Some(path) => {
+            let base = path.parent().unwrap_or(Path::new("."));
+            let c = &loaded.config.can;
+            Ok((
+                dbc_from(&base.join(&c.input_dbc))?,
+                dbc_from(&base.join(&c.output_dbc))?,
+            ))
+        }
+    }
 }

@@ -6,7 +6,10 @@
 //! internal error; 2 for bad usage, from clap).
 
 mod cli;
-mod load;
+mod decode;
+pub mod load;
+mod plot;
+pub mod replay;
 mod static_cmd;
 
 use std::process::ExitCode;

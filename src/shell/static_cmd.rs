@@ -102,3 +102,43 @@ pub fn table(e: &Estimate, source: &str) -> String {
     }
     out
 }
+
+/// Estimate beside the truth (a `simulate` truth JSON): absolute and relative
+/// errors; COG y relative to the half track, as the paper's Table 2 does.
+#[must_use]
+pub fn truth_table(e: &Estimate, truth: &serde_json::Value) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "  against the truth");
+    let _ = writeln!(
+        out,
+        "  {:<14} {:>10} {:>10} {:>10} {:>8}",
+        "", "estimate", "truth", "error", "rel."
+    );
+    let rows = [
+        ("vehicle mass", "vehicle_mass", e.vehicle_mass_kg, 1, 1.0),
+        ("COG x", "cog_x", e.cog_x_m, 4, 1.0),
+        ("COG y", "cog_y", e.cog_y_m, 4, 1.0),
+        ("COG z", "cog_z", e.cog_z_m, 4, 1.0),
+        ("Ixx", "inertia_xx", e.inertia_xx_kgm2, 1, 1.0),
+        ("Iyy", "inertia_yy", e.inertia_yy_kgm2, 1, 1.0),
+        ("Izz", "inertia_zz", e.inertia_zz_kgm2, 1, 1.0),
+    ];
+    for (name, key, v, prec, _) in rows {
+        let Some(t) = truth.get(key).and_then(serde_json::Value::as_f64) else {
+            continue;
+        };
+        // COG y is judged against the half track (paper, section 4).
+        let base = if key == "cog_y" { 0.80 } else { t.abs() };
+        let rel = if base > 0.0 {
+            100.0 * (v - t) / base
+        } else {
+            0.0
+        };
+        let _ = writeln!(
+            out,
+            "  {name:<14} {v:>10.prec$} {t:>10.prec$} {:>+10.prec$} {rel:>+7.2}%",
+            v - t
+        );
+    }
+    out
+}

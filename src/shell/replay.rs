@@ -1,0 +1,337 @@
+//! `inertiad replay`: the core over a candump log, as fast as the CPU allows.
+//!
+//! Frames go through the same [`Gateway`] as the live daemon, so the broadcast
+//! frames written here are the frames the daemon would send, stamped on the
+//! input's time base. Bad lines and undecodable frames are counted and
+//! reported, never fatal; the output log is written to a temporary file and
+//! renamed only when complete.
+
+use super::ShellError;
+use super::load::{self, LoadedConfig};
+use super::plot;
+use super::static_cmd;
+use crate::candump::{IfName, LogReader, LogWriter};
+use crate::estimator::estimate::Estimate;
+use crate::gateway::{Counters, Gateway};
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, BufWriter, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+/// What `replay` was asked to do.
+#[derive(Debug, Clone)]
+pub struct ReplayOptions {
+    /// The candump log to read (`-` for standard input).
+    pub input: PathBuf,
+    /// Where to write the broadcast frames as a candump log.
+    pub output: Option<PathBuf>,
+    /// Interface name for the written frames (default: `can.output_interface`).
+    pub interface: Option<String>,
+    /// One JSON object per estimate on standard output.
+    pub json: bool,
+    /// Draw the estimates over time into this SVG file.
+    pub plot: Option<PathBuf>,
+    /// True values (the `simulate` truth JSON) for the plot and the summary.
+    pub truth: Option<PathBuf>,
+    /// No progress bar.
+    pub quiet: bool,
+}
+
+/// What a replay saw.
+#[derive(Debug, Clone, Default)]
+pub struct ReplaySummary {
+    /// Log lines read.
+    pub lines: u64,
+    /// Frames handed to the gateway.
+    pub records: u64,
+    /// Lines that could not be parsed.
+    pub bad_lines: u64,
+    /// The first bad line's message.
+    pub first_bad_line: Option<String>,
+    /// Gateway counters.
+    pub counters: Counters,
+    /// The last estimate.
+    pub last: Option<Estimate>,
+}
+
+/// Run a replay with the CLI's options.
+pub fn run(loaded: &LoadedConfig, opts: &ReplayOptions) -> Result<(), ShellError> {
+    let truth = opts.truth.as_deref().map(read_truth).transpose()?;
+    let (input_db, output_db) = load::dbcs(loaded)?;
+    let config = &loaded.config;
+    let gateway = Gateway::new(
+        config,
+        input_db,
+        output_db,
+        ChaCha8Rng::seed_from_u64(config.estimator.seed),
+    )
+    .map_err(|e| ShellError::Config(format!("{}: {e}", loaded.source_name())))?;
+    let interface = opts
+        .interface
+        .clone()
+        .unwrap_or_else(|| config.can.output_interface.clone());
+    let interface = IfName::new(&interface)
+        .map_err(|e| ShellError::Data(format!("--interface {interface}: {e}")))?;
+
+    let (reader, size): (Box<dyn BufRead>, Option<u64>) = if opts.input.as_os_str() == "-" {
+        (
+            Box::new(BufReader::with_capacity(1 << 16, io::stdin())),
+            None,
+        )
+    } else {
+        let f = File::open(&opts.input)
+            .map_err(|e| ShellError::Data(format!("{}: cannot open: {e}", opts.input.display())))?;
+        let size = f.metadata().ok().map(|m| m.len());
+        (Box::new(BufReader::with_capacity(1 << 16, f)), size)
+    };
+    let output = opts
+        .output
+        .as_deref()
+        .map(PartialFile::create)
+        .transpose()?;
+    let stdout = io::stdout();
+    let mut json_out = opts
+        .json
+        .then(|| BufWriter::with_capacity(1 << 16, stdout.lock()));
+    let progress = progress_bar(size, opts.quiet);
+    let mut estimates = Vec::new();
+    let keep_series = opts.plot.is_some();
+
+    let mut writer = output
+        .as_ref()
+        .map(|o| LogWriter::new(BufWriter::with_capacity(1 << 16, o.file())));
+    let summary = replay_into(gateway, reader, &opts.input, |event| {
+        match event {
+            Event::Frame(t_ns, frame) => {
+                if let Some(w) = writer.as_mut() {
+                    w.write_frame(t_ns, &interface, &frame)?;
+                }
+            }
+            Event::Estimate(e) => {
+                if let Some(out) = json_out.as_mut() {
+                    serde_json::to_writer(&mut *out, &e).map_err(io::Error::other)?;
+                    out.write_all(b"\n")?;
+                }
+                if keep_series {
+                    estimates.push(e);
+                }
+            }
+            Event::Progress(bytes) => {
+                if let Some(p) = &progress {
+                    p.set_position(bytes);
+                }
+            }
+        }
+        Ok(())
+    })?;
+    if let Some(p) = progress {
+        p.finish_and_clear();
+    }
+    if let Some(out) = json_out.as_mut() {
+        out.flush()
+            .map_err(|e| ShellError::Internal(format!("stdout: {e}")))?;
+    }
+    if let Some(mut w) = writer.take() {
+        w.flush()
+            .map_err(|e| ShellError::Internal(format!("writing the output log: {e}")))?;
+    }
+    drop(writer);
+    if let Some(o) = output {
+        o.commit()?;
+    }
+    if let Some(path) = &opts.plot {
+        plot::estimates_svg(path, &estimates, truth.as_ref())?;
+    }
+    report(&summary, opts, loaded, truth.as_ref());
+    Ok(())
+}
+
+/// What the replay loop hands its sink.
+pub enum Event {
+    /// A broadcast frame and its stamp.
+    Frame(u64, crate::frame::CanFrame),
+    /// A published estimate.
+    Estimate(Estimate),
+    /// Bytes of input consumed so far (roughly).
+    Progress(u64),
+}
+
+/// The replay loop itself: every record through the gateway, every output to
+/// `sink`. Public for benchmarks and tests.
+pub fn replay_into(
+    mut gateway: Gateway,
+    reader: impl BufRead,
+    source: &Path,
+    mut sink: impl FnMut(Event) -> io::Result<()>,
+) -> Result<ReplaySummary, ShellError> {
+    let mut reader = LogReader::new(reader);
+    let mut summary = ReplaySummary::default();
+    let io_err = |e: io::Error| ShellError::Internal(format!("writing output: {e}"));
+    let mut bytes_approx = 0u64;
+    for item in reader.by_ref() {
+        match item {
+            Ok(record) => {
+                summary.records += 1;
+                bytes_approx += 32 + 2 * record.frame.len() as u64;
+                gateway.handle_frame(record.t_ns, &record.frame);
+                while let Some(f) = gateway.poll_transmit() {
+                    sink(Event::Frame(f.t_ns, f.value)).map_err(io_err)?;
+                }
+                while let Some(e) = gateway.poll_estimate() {
+                    summary.last = Some(e);
+                    sink(Event::Estimate(e)).map_err(io_err)?;
+                }
+                if summary.records % 65_536 == 0 {
+                    sink(Event::Progress(bytes_approx)).map_err(io_err)?;
+                }
+            }
+            Err(crate::candump::LogError::Io { line, source: e }) => {
+                return Err(ShellError::Data(format!(
+                    "{}:{line}: cannot read: {e}",
+                    source.display()
+                )));
+            }
+            Err(e) => {
+                summary.bad_lines += 1;
+                if summary.first_bad_line.is_none() {
+                    summary.first_bad_line = Some(format!("{}:{e}", source.display()));
+                }
+                if summary.bad_lines <= 10 {
+                    tracing::warn!(file = %source.display(), error = %e, "bad log line");
+                }
+            }
+        }
+    }
+    summary.lines = reader.stats().lines;
+    summary.counters = gateway.counters();
+    Ok(summary)
+}
+
+fn progress_bar(size: Option<u64>, quiet: bool) -> Option<indicatif::ProgressBar> {
+    if quiet || !io::stderr().is_terminal() {
+        return None;
+    }
+    let size = size?;
+    if size < 4 << 20 {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(size);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{spinner} replaying {bar:40} {bytes}/{total_bytes} ({eta})",
+    ) {
+        bar.set_style(style);
+    }
+    Some(bar)
+}
+
+fn report(
+    s: &ReplaySummary,
+    opts: &ReplayOptions,
+    loaded: &LoadedConfig,
+    truth: Option<&serde_json::Value>,
+) {
+    let c = &s.counters;
+    let mut err = io::stderr().lock();
+    let _ = writeln!(
+        err,
+        "replay: {} frames from {}, {} bad lines, {} unknown IDs, {} wrong lengths, {} error frames, {} frozen counters, {} frames sent",
+        s.records,
+        opts.input.display(),
+        s.bad_lines,
+        c.unknown_id,
+        c.wrong_length,
+        c.error_frames,
+        c.counter_frozen,
+        c.transmitted
+    );
+    if let Some(first) = &s.first_bad_line {
+        let _ = writeln!(err, "replay: first bad line: {first}");
+    }
+    if opts.json {
+        return;
+    }
+    let Some(last) = &s.last else {
+        println!("no estimate: the log holds no input frames the configuration knows");
+        return;
+    };
+    print!(
+        "{}",
+        static_cmd::table(
+            last,
+            &format!(
+                "{}, final estimate at t = {:.1} s",
+                loaded.source_name(),
+                last.t_s.unwrap_or(0.0)
+            )
+        )
+    );
+    if let Some(t) = truth {
+        print!("{}", static_cmd::truth_table(last, t));
+    }
+}
+
+/// Read a truth JSON (the `simulate` output).
+pub fn read_truth(path: &Path) -> Result<serde_json::Value, ShellError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ShellError::Data(format!("{}: cannot read: {e}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| {
+        ShellError::Data(format!(
+            "{}:{}:{}: {e}",
+            path.display(),
+            e.line(),
+            e.column()
+        ))
+    })
+}
+
+/// A file written under a temporary name and renamed into place when
+/// complete, so no partial output is ever passed off as complete.
+struct PartialFile {
+    file: File,
+    temp: PathBuf,
+    path: PathBuf,
+    committed: bool,
+}
+
+impl PartialFile {
+    fn create(path: &Path) -> Result<Self, ShellError> {
+        let mut name = path.file_name().unwrap_or_default().to_os_string();
+        name.push(".partial");
+        let temp = path.with_file_name(name);
+        let file = File::create(&temp)
+            .map_err(|e| ShellError::Data(format!("{}: cannot create: {e}", temp.display())))?;
+        Ok(Self {
+            file,
+            temp,
+            path: path.to_owned(),
+            committed: false,
+        })
+    }
+
+    fn file(&self) -> &File {
+        &self.file
+    }
+
+    fn commit(mut self) -> Result<(), ShellError> {
+        self.file
+            .sync_all()
+            .map_err(|e| ShellError::Data(format!("{}: {e}", self.temp.display())))?;
+        std::fs::rename(&self.temp, &self.path).map_err(|e| {
+            ShellError::Data(format!(
+                "{}: cannot rename into place: {e}",
+                self.path.display()
+            ))
+        })?;
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for PartialFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.temp);
+        }
+    }
+}
