@@ -422,6 +422,11 @@ impl Gateway {
         self.counters
     }
 
+    /// Start from a persisted estimate (see [`Estimator::restore`]).
+    pub fn restore(&mut self, estimate: &Estimate) {
+        self.estimator.restore(estimate);
+    }
+
     /// The estimator (for state and load-change counts).
     #[must_use]
     pub fn estimator(&self) -> &Estimator {

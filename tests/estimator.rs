@@ -341,3 +341,46 @@ fn states_timeouts_and_load_change() {
     assert!(reached < 3.0, "reached after {reached} s");
     assert_eq!(e.state, EstimateState::Valid);
 }
+
+/// A restored estimate is published CONVERGING while the filters settle,
+/// then the live estimate takes over.
+#[test]
+fn restored_estimate_bridges_the_start() {
+    let config = Config::reference();
+    let model = VehicleModel::from_config(&config).unwrap();
+    let truth = model.compose(&[80.0, 70.0, 0.0, 0.0, 0.0, 0.0]);
+    let g = [0.0, 0.0, STANDARD_GRAVITY_MPS2];
+    let z = static_compressions(&config, &model, &truth, g);
+    let mut est = Estimator::new(&config, ChaCha8Rng::seed_from_u64(1)).unwrap();
+    let mut saved = steady_state(&model, z, g, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    saved.vehicle_mass_kg += 3.0; // so we can tell it from a fresh estimate
+    est.restore(&saved);
+    est.handle_sample(0.0, Sample::Suspension { compression_m: z });
+    est.handle_sample(
+        0.0,
+        Sample::Acceleration {
+            specific_force_mps2: g,
+        },
+    );
+    let e = est.update(0.0);
+    assert_eq!(
+        (e.state, e.reason),
+        (EstimateState::Converging, Some(StateReason::Restored))
+    );
+    assert_eq!(e.vehicle_mass_kg, saved.vehicle_mass_kg);
+    let mut t = 0.0;
+    let mut e = e;
+    for _ in 0..600 {
+        t += 0.01;
+        est.handle_sample(t, Sample::Suspension { compression_m: z });
+        est.handle_sample(
+            t,
+            Sample::Acceleration {
+                specific_force_mps2: g,
+            },
+        );
+        e = est.update(t);
+    }
+    assert_ne!(e.reason, Some(StateReason::Restored));
+    assert!((e.vehicle_mass_kg - truth.mass_kg).abs() < 0.5);
+}

@@ -95,6 +95,8 @@ pub enum StateReason {
     BalanceFailed,
     /// A result was not finite.
     NotFinite,
+    /// Starting from a persisted estimate while the filters settle.
+    Restored,
 }
 
 /// Masses at the allocation points, kg.

@@ -108,6 +108,7 @@ pub struct Estimator {
     sprung_cog_height_m: f64,
     sprung_cog_height_sigma_m: f64,
     last: Option<Solution>,
+    restored: Option<Estimate>,
     restarted_s: Option<f64>,
     restart_reason: StateReason,
     unsteady_s: f64,
@@ -145,6 +146,7 @@ impl Estimator {
             sprung_cog_height_m: h0,
             sprung_cog_height_sigma_m: 0.02,
             last: None,
+            restored: None,
             restarted_s: None,
             restart_reason: StateReason::Settling,
             unsteady_s: f64::NEG_INFINITY,
@@ -194,6 +196,24 @@ impl Estimator {
                 self.door_open = door_open;
             }
         }
+    }
+
+    /// Start from a persisted estimate (the last good one of a previous run):
+    /// it is published, CONVERGING, until the filters have settled, and its COG
+    /// height seeds the feedback of eqs. (1) and (2).
+    pub fn restore(&mut self, estimate: &Estimate) {
+        let finite = [estimate.vehicle_mass_kg, estimate.cog_z_m]
+            .iter()
+            .all(|v| v.is_finite());
+        if !finite || estimate.vehicle_mass_kg <= self.model.geometry().unsprung_mass_kg() {
+            return;
+        }
+        self.sprung_cog_height_m = moment_balance::sprung_cog_height_m(
+            self.model.geometry(),
+            estimate.vehicle_mass_kg,
+            estimate.cog_z_m,
+        );
+        self.restored = Some(*estimate);
     }
 
     /// Mark an input's frames valid or not (alive counter, length checks done
@@ -351,9 +371,15 @@ impl Estimator {
     }
 
     fn publish(&self, now_s: f64, state: EstimateState, reason: Option<StateReason>) -> Estimate {
-        let mut e = match &self.last {
-            Some(s) => estimate_of(&self.model, s),
-            None => empty_estimate(&self.model),
+        let settling = state == EstimateState::Init;
+        let (mut e, state, reason) = match (&self.last, &self.restored) {
+            // While settling, a restored estimate beats a half-settled one.
+            (_, Some(r)) if settling => {
+                (*r, EstimateState::Converging, Some(StateReason::Restored))
+            }
+            (Some(s), _) => (estimate_of(&self.model, s), state, reason),
+            (None, Some(r)) => (*r, state, reason),
+            (None, None) => (empty_estimate(&self.model), state, reason),
         };
         e.t_s = Some(now_s);
         e.state = state;
