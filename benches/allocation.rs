@@ -96,6 +96,13 @@ fn bench(c: &mut Criterion) {
                 b.iter(|| exact.allocate(black_box(&m)))
             });
         }
+        // Nothing explains a −300 kg payload: every pattern is a candidate.
+        let mut implausible = measure(&pts, &[0.0; 7]);
+        implausible.mass_kg = -300.0;
+        implausible.moment_x_kgm = 700.0;
+        c.bench_function(&format!("exact/{tag}/implausible"), |b| {
+            b.iter(|| exact.allocate(black_box(&implausible)))
+        });
         for experiments in [1_000, 10_000] {
             let mc = MonteCarloAllocator::new(&pts, experiments).unwrap();
             let m = measure(&pts, &CONFIGS[5].1);

@@ -19,6 +19,38 @@ pub(crate) struct Sym3 {
 }
 
 impl Sym3 {
+    /// The zero matrix.
+    pub(crate) const ZERO: Self = Self {
+        s00: 0.0,
+        s01: 0.0,
+        s02: 0.0,
+        s11: 0.0,
+        s12: 0.0,
+        s22: 0.0,
+    };
+
+    /// `self + other`.
+    #[inline]
+    pub(crate) fn add(&self, o: &Self) -> Self {
+        Self {
+            s00: self.s00 + o.s00,
+            s01: self.s01 + o.s01,
+            s02: self.s02 + o.s02,
+            s11: self.s11 + o.s11,
+            s12: self.s12 + o.s12,
+            s22: self.s22 + o.s22,
+        }
+    }
+
+    /// vᵀ·S·v.
+    #[inline]
+    pub(crate) fn quad_form(&self, v: &[f64; 3]) -> f64 {
+        self.s00 * v[0] * v[0]
+            + self.s11 * v[1] * v[1]
+            + self.s22 * v[2] * v[2]
+            + 2.0 * (self.s01 * v[0] * v[1] + self.s02 * v[0] * v[2] + self.s12 * v[1] * v[2])
+    }
+
     /// `self + w·a·aᵀ` (one allocation point's column a = (1, x, y), weight σ²).
     #[inline]
     pub(crate) fn add_outer(&self, w: f64, a: &[f64; 3]) -> Self {
@@ -39,18 +71,21 @@ impl Sym3 {
     /// (the matrix is then positive definite).
     #[inline]
     pub(crate) fn ldl(&self) -> Option<Ldl3> {
+        // Three reciprocals, the rest multiplications.
         let d0 = self.s00;
         if !(d0 > 0.0 && d0.is_finite()) {
             return None;
         }
-        let l10 = self.s01 / d0;
-        let l20 = self.s02 / d0;
+        let i0 = 1.0 / d0;
+        let l10 = self.s01 * i0;
+        let l20 = self.s02 * i0;
         let d1 = self.s11 - l10 * self.s01;
         if !(d1 > 0.0 && d1.is_finite()) {
             return None;
         }
+        let i1 = 1.0 / d1;
         let c21 = self.s12 - l10 * self.s02;
-        let l21 = c21 / d1;
+        let l21 = c21 * i1;
         let d2 = self.s22 - l20 * self.s02 - l21 * c21;
         if !(d2 > 0.0 && d2.is_finite()) {
             return None;
@@ -60,7 +95,7 @@ impl Sym3 {
             l20,
             l21,
             d: [d0, d1, d2],
-            inv_d: [1.0 / d0, 1.0 / d1, 1.0 / d2],
+            inv_d: [i0, i1, 1.0 / d2],
         })
     }
 }

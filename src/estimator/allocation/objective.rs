@@ -112,7 +112,16 @@ impl<'m> Posterior<'m> {
     /// Woodbury form m_F = μ_F + Σ_F·A_Fᵀ·ν, ν = (A_F Σ_F A_Fᵀ + R)⁻¹·(b' − A_F μ_F),
     /// b' = b − A_B·m_B, so only 3×3 systems are solved. ν = R⁻¹(b − A m)
     /// there, which gives the bound multipliers g_j = (m_j − μ_j)/σ_j² − a_j·ν.
-    pub(crate) fn bounded_map(&self, pattern: &[u8; MAX_POINTS]) -> [f64; MAX_POINTS] {
+    ///
+    /// `mode`, the unbounded mode, warm-starts the working set: every point
+    /// it puts outside its bounds starts fixed at the bound it violates (the
+    /// starting point, the prior means clamped, stays feasible), which is
+    /// usually the final active set, so one or two subproblems suffice.
+    pub(crate) fn bounded_map(
+        &self,
+        pattern: &[u8; MAX_POINTS],
+        mode: &[f64; MAX_POINTS],
+    ) -> [f64; MAX_POINTS] {
         let m = self.model;
         let mut masses = [0.0; MAX_POINTS];
         // Working set: 0 free, −1 at the lower bound, +1 at the upper bound.
@@ -121,8 +130,16 @@ impl<'m> Posterior<'m> {
         for (i, mi) in masses.iter_mut().enumerate().take(m.n) {
             let c = m.comp(pattern, i);
             if c.occupied {
-                *mi = c.clamped_mean();
                 occupied += 1;
+                if mode[i] < c.min {
+                    *mi = c.min;
+                    at[i] = -1;
+                } else if mode[i] > c.max {
+                    *mi = c.max;
+                    at[i] = 1;
+                } else {
+                    *mi = c.clamped_mean();
+                }
             }
         }
         // A strictly convex QP: the method terminates in finitely many steps;

@@ -659,12 +659,12 @@ fn monte_carlo_golden_bits() {
 }
 
 const GOLDEN: [&str; 8] = [
-    "40544c073c0abaa0",
-    "40577c6930d5492b",
+    "40544c073c0abaa1",
+    "40577c6930d5492c",
     "0000000000000000",
     "4052ca5a434e60b3",
     "0000000000000000",
-    "4058afacec3cbb0a",
+    "4058afacec3cbb09",
     "bff7a4716914e486",
     "c032496a63d4689e",
 ];
