@@ -1,1 +1,4 @@
-//! (placeholder: being written)
+//! The simulator: recorded drives of a known loaded vehicle, to validate the
+//! estimator against a truth it did not make (being assembled).
+
+pub mod anthropometry;
