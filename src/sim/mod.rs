@@ -2,3 +2,5 @@
 //! estimator against a truth it did not make (being assembled).
 
 pub mod anthropometry;
+pub mod manoeuvre;
+pub mod scenario;
