@@ -3,4 +3,5 @@
 
 pub mod anthropometry;
 pub mod manoeuvre;
+pub mod road;
 pub mod scenario;
