@@ -3,5 +3,6 @@
 
 pub mod anthropometry;
 pub mod manoeuvre;
+pub mod ride_model;
 pub mod road;
 pub mod scenario;
