@@ -1,8 +1,1035 @@
 //! The simulator: recorded drives of a known loaded vehicle, to validate the
-//! estimator against a truth it did not make (being assembled).
+//! estimator against a truth it did not make.
+//!
+//! Pure like the rest of the core (DESIGN.md 1): no I/O, no clock; every
+//! random draw comes from a `ChaCha8Rng` seeded from the scenario's seed
+//! (separate streams for the road, the bias, the noise, the frame drops and
+//! the jitter, so changing one setting leaves the other draws alone).
+//!
+//! * [`scenario`]: the TOML scenario format and its validation;
+//! * [`manoeuvre`]: speed, grade, banking and cornering against time;
+//! * [`road`]: ISO 8608 roughness, left and right tracks;
+//! * [`anthropometry`], [`truth`]: the occupant, luggage and fuel truth model
+//!   (de Leva 1996, independent of the estimator's) and the truth JSON;
+//! * [`ride_model`]: the 7-DOF full-vehicle ride model;
+//! * [`sensors`]: what the CAN sensors report.
+//!
+//! ```no_run
+//! # use inertiad::{config::Config, sim::{Scenario, Simulation}};
+//! # let text = "";
+//! let scenario = Scenario::from_toml_str(text, "a_driver.toml")?;
+//! let sim = Simulation::new(&Config::reference(), &scenario)?;
+//! let truth_json = serde_json::to_string_pretty(&sim.truth())?;
+//! for sample in sim.run(1_700_000_000_000_000_000) {
+//!     // encode sample.value through the DBC, stamped sample.t_ns
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod anthropometry;
 pub mod manoeuvre;
 pub mod ride_model;
 pub mod road;
 pub mod scenario;
+pub mod sensors;
+pub mod truth;
+
+use std::cmp::{Ordering, Reverse};
+use std::collections::BinaryHeap;
+
+use nalgebra::Vector3;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+use crate::config::Config;
+use crate::frame::Timestamped;
+use manoeuvre::{Manoeuvre, road_specific_force};
+use ride_model::{Chassis, HEAVE, PITCH, ROLL, RideInputs, RideState, SprungBody};
+use road::{Components, RoadProfile, Track};
+use scenario::RoadClass;
+pub use scenario::{Scenario, ScenarioError};
+pub use sensors::SensorSample;
+use sensors::{STEP_NS, SensorSettings};
+use truth::{Loading, Truth, TruthPhase};
+
+/// Why a scenario cannot be simulated on a vehicle.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A scenario or config value does not fit the other (luggage larger
+    /// than the compartment, a cycle time off the integration grid).
+    #[error("{key}: {reason}")]
+    Invalid {
+        /// Dotted key in the scenario (or `can.*` in the config).
+        key: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The loaded vehicle has no static equilibrium at the start (a wheel
+    /// off the ground, say).
+    #[error("no static equilibrium at the start: {0}")]
+    NoEquilibrium(String),
+}
+
+/// Random streams of the scenario's seed, one per purpose.
+#[derive(Debug, Clone, Copy)]
+enum Stream {
+    Road = 1,
+    Bias = 2,
+    Noise = 3,
+    Drops = 4,
+    Jitter = 5,
+}
+
+fn rng_for(seed: u64, stream: Stream) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream as u64);
+    rng
+}
+
+/// A load phase as the ride model sees it.
+#[derive(Debug, Clone, PartialEq)]
+struct Phase {
+    body: SprungBody,
+    /// Transfer window from the previous phase's body, s.
+    transfer_s: Option<(f64, f64)>,
+}
+
+/// One scenario on one vehicle, ready to run.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    name: String,
+    duration_s: f64,
+    chassis: Chassis,
+    manoeuvre: Manoeuvre,
+    road: RoadProfile,
+    phases: Vec<Phase>,
+    doors_s: Vec<(f64, f64)>,
+    truth: Truth,
+    sensors: SensorSettings,
+    imu_point_m: Vector3<f64>,
+    initial: RideState,
+    seed: u64,
+}
+
+impl Simulation {
+    /// Compose the truth, synthesise the road, resolve the sensors and solve
+    /// the static equilibrium of the loaded vehicle at the start.
+    pub fn new(config: &Config, scenario: &Scenario) -> Result<Self, SimError> {
+        let manoeuvre = Manoeuvre::new(scenario);
+        // Check every luggage item where the scenario names it.
+        for (i, item) in scenario.luggage.iter().enumerate() {
+            truth::luggage_body(config, item).map_err(|reason| SimError::Invalid {
+                key: format!("luggage[{i}]"),
+                reason,
+            })?;
+        }
+        for (k, change) in scenario.load_change.iter().enumerate() {
+            for (j, item) in change.load_luggage.iter().enumerate() {
+                truth::luggage_body(config, item).map_err(|reason| SimError::Invalid {
+                    key: format!("load_change[{k}].load_luggage[{j}]"),
+                    reason,
+                })?;
+            }
+        }
+
+        let mut phases = Vec::new();
+        let mut truth_phases = Vec::new();
+        let mut doors_s = Vec::new();
+        for k in 0..=scenario.load_change.len() {
+            let (occupants, luggage) = scenario.load_after(k.checked_sub(1));
+            let loading = Loading::compose(config, &occupants, &luggage, scenario.fuel_level_l)?;
+            let s = &loading.sprung;
+            let body = SprungBody {
+                mass_kg: s.mass_kg,
+                cog_m: s.cog_m,
+                ixx_kgm2: s.inertia_kgm2[(0, 0)],
+                iyy_kgm2: s.inertia_kgm2[(1, 1)],
+            };
+            let (transfer_s, t_start, t_door_open) = match k.checked_sub(1) {
+                None => (None, 0.0, None),
+                Some(i) => {
+                    let c = &scenario.load_change[i];
+                    let d = c.door_closes_s - c.door_opens_s;
+                    doors_s.push((c.door_opens_s, c.door_closes_s));
+                    (
+                        Some((c.door_opens_s + 0.25 * d, c.door_opens_s + 0.75 * d)),
+                        c.door_closes_s,
+                        Some(c.door_opens_s),
+                    )
+                }
+            };
+            phases.push(Phase { body, transfer_s });
+            truth_phases.push(TruthPhase {
+                t_start,
+                t_door_open,
+                values: loading.values(),
+            });
+        }
+        let truth = Truth {
+            scenario: scenario.name.clone(),
+            values: truth_phases[truth_phases.len() - 1].values.clone(),
+            phases: truth_phases,
+        };
+
+        let mut chassis = Chassis::from_config(config);
+        let wheelbase = chassis.wheelbase_m;
+        let road = match scenario.road.class {
+            RoadClass::Smooth => RoadProfile::smooth(),
+            class => {
+                let mut rng = rng_for(scenario.seed, Stream::Road);
+                let c = Components::draw(
+                    class.gd_n0_m3(),
+                    scenario.road.left_right_correlation,
+                    &mut rng,
+                );
+                let end = manoeuvre.distance_m(scenario.duration_s);
+                RoadProfile::generate(&c, -wheelbase - 1.0, end + 1.0, road::GRID_SPACING_M)
+            }
+        };
+        let sensors = SensorSettings::resolve(
+            config,
+            &scenario.sensors,
+            &mut rng_for(scenario.seed, Stream::Bias),
+        )?;
+        // The accelerometer is fixed to the body at the empty vehicle's
+        // sprung COG (it does not move with the load).
+        let empty = Loading::compose(config, &Default::default(), &[], None)?;
+        let imu_point_m = empty.sprung.cog_m;
+        let e = &empty.sprung;
+        chassis
+            .align_body_axes(&SprungBody {
+                mass_kg: e.mass_kg,
+                cog_m: e.cog_m,
+                ixx_kgm2: e.inertia_kgm2[(0, 0)],
+                iyy_kgm2: e.inertia_kgm2[(1, 1)],
+            })
+            .map_err(SimError::NoEquilibrium)?;
+
+        let mut sim = Self {
+            name: scenario.name.clone(),
+            duration_s: scenario.duration_s,
+            chassis,
+            manoeuvre,
+            road,
+            phases,
+            doors_s,
+            truth,
+            sensors,
+            imu_point_m,
+            initial: RideState {
+                q: [0.0; ride_model::DOF],
+                v: [0.0; ride_model::DOF],
+            },
+            seed: scenario.seed,
+        };
+        let body = sim.body_at(0.0);
+        sim.initial = sim
+            .chassis
+            .static_equilibrium(&body, &sim.inputs_at(0.0))
+            .map_err(SimError::NoEquilibrium)?;
+        Ok(sim)
+    }
+
+    /// The true mass properties: the final load at the top level, every
+    /// phase with its start time (s from the start of the drive).
+    #[must_use]
+    pub fn truth(&self) -> Truth {
+        self.truth.clone()
+    }
+
+    /// Scenario name.
+    #[must_use]
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Length of the recording, s.
+    #[must_use]
+    pub fn duration_s(&self) -> f64 {
+        self.duration_s
+    }
+
+    /// The resolved sensor settings (the drawn bias among them).
+    #[must_use]
+    pub fn sensor_settings(&self) -> &SensorSettings {
+        &self.sensors
+    }
+
+    /// The vehicle's chassis model.
+    #[must_use]
+    pub fn chassis(&self) -> &Chassis {
+        &self.chassis
+    }
+
+    /// The static equilibrium the drive starts from.
+    #[must_use]
+    pub fn initial_state(&self) -> &RideState {
+        &self.initial
+    }
+
+    /// The sprung body at `t_s`: a phase's, or during a load change a linear
+    /// blend of mass, first moment and moments of inertia over the middle
+    /// half of the door-open interval.
+    #[must_use]
+    pub fn body_at(&self, t_s: f64) -> SprungBody {
+        let mut body = self.phases[0].body;
+        for p in &self.phases[1..] {
+            let Some((a, b)) = p.transfer_s else { continue };
+            if t_s >= b {
+                body = p.body;
+            } else if t_s > a {
+                let w = (t_s - a) / (b - a);
+                let mass = (1.0 - w) * body.mass_kg + w * p.body.mass_kg;
+                let moment =
+                    (1.0 - w) * body.mass_kg * body.cog_m + w * p.body.mass_kg * p.body.cog_m;
+                body = SprungBody {
+                    mass_kg: mass,
+                    cog_m: moment / mass,
+                    ixx_kgm2: (1.0 - w) * body.ixx_kgm2 + w * p.body.ixx_kgm2,
+                    iyy_kgm2: (1.0 - w) * body.iyy_kgm2 + w * p.body.iyy_kgm2,
+                };
+            } else {
+                break;
+            }
+        }
+        body
+    }
+
+    /// Road inputs and quasi-steady specific force at `t_s`.
+    #[must_use]
+    pub fn inputs_at(&self, t_s: f64) -> RideInputs {
+        let m = self.manoeuvre.at(t_s);
+        let s = m.distance_m;
+        let rear = s - self.chassis.wheelbase_m;
+        let samples = [
+            self.road.height(Track::Left, s),
+            self.road.height(Track::Right, s),
+            self.road.height(Track::Left, rear),
+            self.road.height(Track::Right, rear),
+        ];
+        RideInputs {
+            road_m: samples.map(|(z, _)| z),
+            road_rate_mps: samples.map(|(_, slope)| slope * m.speed_mps),
+            specific_force_road_mps2: road_specific_force(&m),
+        }
+    }
+
+    /// Whether a door is open at `t_s`.
+    #[must_use]
+    pub fn door_open(&self, t_s: f64) -> bool {
+        self.doors_s.iter().any(|(o, c)| t_s >= *o && t_s < *c)
+    }
+
+    /// The sensor samples of the whole drive in time order, stamped from
+    /// `start_epoch_ns` (e.g. 1_700_000_000 s as ns), produced lazily as the
+    /// ride model is integrated. Runs again identically each time.
+    #[must_use]
+    pub fn run(&self, start_epoch_ns: u64) -> SensorStream<'_> {
+        SensorStream {
+            sim: self,
+            epoch_ns: start_epoch_ns,
+            step: 0,
+            last_step: (self.duration_s * 1e9 / STEP_NS as f64).floor() as u64,
+            state: self.initial,
+            body: self.body_at(0.0),
+            noise: rng_for(self.seed, Stream::Noise),
+            drops: rng_for(self.seed, Stream::Drops),
+            jitter: rng_for(self.seed, Stream::Jitter),
+            alive: [0, 0],
+            pending: BinaryHeap::new(),
+            sequence: 0,
+            sampling_done: false,
+        }
+    }
+
+    /// All samples at once ([`Simulation::run`] collected).
+    #[must_use]
+    pub fn samples(&self, start_epoch_ns: u64) -> Vec<Timestamped<SensorSample>> {
+        self.run(start_epoch_ns).collect()
+    }
+}
+
+/// A sample waiting for its turn (jittered stamps can cross).
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    t_ns: u64,
+    sequence: u64,
+    sample: SensorSample,
+}
+
+impl PartialEq for Pending {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+impl Eq for Pending {}
+impl PartialOrd for Pending {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Pending {
+    fn cmp(&self, other: &Self) -> Ordering {
+        (self.t_ns, self.sequence).cmp(&(other.t_ns, other.sequence))
+    }
+}
+
+/// The running drive: an iterator of timestamped samples in time order.
+#[derive(Debug, Clone)]
+pub struct SensorStream<'a> {
+    sim: &'a Simulation,
+    epoch_ns: u64,
+    step: u64,
+    last_step: u64,
+    state: RideState,
+    body: SprungBody,
+    noise: ChaCha8Rng,
+    drops: ChaCha8Rng,
+    jitter: ChaCha8Rng,
+    alive: [u8; 2],
+    pending: BinaryHeap<Reverse<Pending>>,
+    sequence: u64,
+    sampling_done: bool,
+}
+
+impl SensorStream<'_> {
+    /// The ride model's state at the current step (for tests and plots).
+    #[must_use]
+    pub fn state(&self) -> &RideState {
+        &self.state
+    }
+
+    fn gauss(&mut self) -> f64 {
+        self.noise.sample(StandardNormal)
+    }
+
+    /// Sample every message due at the current step, then integrate one step.
+    fn advance(&mut self) {
+        let sim = self.sim;
+        let t_rel_ns = self.step * STEP_NS;
+        let t = t_rel_ns as f64 * 1e-9;
+        let body = sim.body_at(t);
+        if body != self.body {
+            // Keep the same physical configuration when the COG moves within
+            // the body: heave is that of the (new) COG.
+            let d = body.cog_m - self.body.cog_m;
+            let s = &mut self.state;
+            s.q[HEAVE] += -d.x * s.q[PITCH] + d.y * s.q[ROLL];
+            s.v[HEAVE] += -d.x * s.v[PITCH] + d.y * s.v[ROLL];
+            self.body = body;
+        }
+        let inputs = sim.inputs_at(t);
+        let settings = &sim.sensors;
+        for k in 0..3 {
+            if !settings.due(k, t_rel_ns) {
+                continue;
+            }
+            // Draw drops, jitter and noise for every frame sent, lost or not,
+            // so that one setting does not shift the others' draws.
+            let dropped = self.drops.random::<f64>() < settings.frame_drop_probability;
+            let jitter = if settings.jitter_ns > 0 {
+                let j = settings.jitter_ns as i64;
+                self.jitter.random_range(-j..=j)
+            } else {
+                0
+            };
+            let sample = match k {
+                0 => {
+                    let f = sim.chassis.forces(&self.body, &self.state, &inputs);
+                    let mut c = f.compression_m;
+                    for v in &mut c {
+                        *v += settings.displacement_noise_m * self.gauss();
+                    }
+                    let alive = self.alive[0];
+                    self.alive[0] = (alive + 1) & 0x0F;
+                    SensorSample::Suspension {
+                        compression_m: c,
+                        alive,
+                    }
+                }
+                1 => {
+                    let point = sim.imu_point_m - self.body.cog_m;
+                    let f =
+                        sim.chassis
+                            .body_specific_force(&self.body, &self.state, &inputs, &point);
+                    let mut out = [f.x, f.y, f.z];
+                    for (axis, v) in out.iter_mut().enumerate() {
+                        *v += settings.acceleration_bias_mps2[axis]
+                            + settings.acceleration_noise_mps2 * self.gauss();
+                    }
+                    let alive = self.alive[1];
+                    self.alive[1] = (alive + 1) & 0x0F;
+                    SensorSample::Acceleration {
+                        specific_force_mps2: out,
+                        alive,
+                    }
+                }
+                _ => SensorSample::Status {
+                    speed_kmh: sim.manoeuvre.speed_mps(t) * 3.6,
+                    door_open: sim.door_open(t),
+                },
+            };
+            if !dropped {
+                let t_ns = (self.epoch_ns + t_rel_ns).saturating_add_signed(jitter);
+                self.pending.push(Reverse(Pending {
+                    t_ns,
+                    sequence: self.sequence,
+                    sample,
+                }));
+                self.sequence += 1;
+            }
+        }
+        if self.step >= self.last_step {
+            self.sampling_done = true;
+            return;
+        }
+        let dt = STEP_NS as f64 * 1e-9;
+        self.state = sim
+            .chassis
+            .rk4_step(&self.body, &self.state, dt, |tau| sim.inputs_at(t + tau));
+        self.step += 1;
+    }
+}
+
+impl Iterator for SensorStream<'_> {
+    type Item = Timestamped<SensorSample>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some(Reverse(top)) = self.pending.peek() {
+                // Everything still to come is stamped at or after this.
+                let horizon = (self.epoch_ns + self.step * STEP_NS)
+                    .saturating_sub(self.sim.sensors.jitter_ns);
+                if self.sampling_done || top.t_ns < horizon {
+                    let Reverse(p) = self.pending.pop()?;
+                    return Some(Timestamped {
+                        t_ns: p.t_ns,
+                        value: p.sample,
+                    });
+                }
+            } else if self.sampling_done {
+                return None;
+            }
+            self.advance();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::manoeuvre::STANDARD_GRAVITY_MPS2 as G;
+
+    const EPOCH: u64 = 1_700_000_000_000_000_000;
+
+    fn scenario(body: &str) -> Scenario {
+        let text = format!("name = \"t\"\nseed = 5\n{body}");
+        Scenario::from_toml_str(&text, "t.toml").unwrap()
+    }
+
+    const QUIET: &str = "[sensors]\ndisplacement_noise_m = 0\nacceleration_noise_mps2 = 0\nacceleration_bias_mps2 = [0, 0, 0]\n";
+
+    fn first_accel(samples: &[Timestamped<SensorSample>]) -> [f64; 3] {
+        samples
+            .iter()
+            .find_map(|s| match s.value {
+                SensorSample::Acceleration {
+                    specific_force_mps2,
+                    ..
+                } => Some(specific_force_mps2),
+                _ => None,
+            })
+            .unwrap()
+    }
+
+    /// The empty vehicle parked on a smooth level road: the first suspension
+    /// sample (no noise) is the hand calculation of reference_vehicle.md,
+    /// −3.425 mm front and −13.585 mm rear with g = 9.80665 (tolerance
+    /// 0.02 mm on each axle's mean), the accelerometer reads (0, 0,
+    /// +9.80665) (1e-6), and the start is an
+    /// equilibrium: after 10 s nothing has moved by more than 1 µm.
+    #[test]
+    fn parked_empty_vehicle() {
+        let s = scenario(&format!(
+            "duration_s = 10\n[road]\nclass = \"smooth\"\n{QUIET}"
+        ));
+        let sim = Simulation::new(&Config::reference(), &s).unwrap();
+        let samples = sim.samples(EPOCH);
+        let susp: Vec<[f64; 4]> = samples
+            .iter()
+            .filter_map(|s| match s.value {
+                SensorSample::Suspension { compression_m, .. } => Some(compression_m),
+                _ => None,
+            })
+            .collect();
+        let c = susp[0];
+        assert!(((c[0] + c[1]) / 2.0 - -0.003_425).abs() < 2e-5, "{c:?}");
+        assert!(((c[2] + c[3]) / 2.0 - -0.013_585).abs() < 2e-5, "{c:?}");
+        // The COG 4.5 mm left: the left corners are the more compressed, by
+        // about 2ΔF/(k + 2k_arb) with ΔF = K_ax·φ/t, φ = m_s·g·y_s/(ΣK_ax −
+        // m_s·g·h_s) ≈ 0.6 mrad: 0.75 mm front, 0.8 mm rear (loose, 0.2 mm).
+        assert!(
+            (c[0] - c[1] - 0.000_75).abs() < 2e-4 && (c[2] - c[3] - 0.000_8).abs() < 2e-4,
+            "{c:?}"
+        );
+        for (a, b) in susp[0].iter().zip(susp.last().unwrap()) {
+            assert!((a - b).abs() < 1e-6);
+        }
+        let f = first_accel(&samples);
+        assert!(
+            f[0].abs() < 1e-6 && f[1].abs() < 1e-6 && (f[2] - G).abs() < 1e-6,
+            "{f:?}"
+        );
+        assert_eq!(susp.len(), 1001);
+    }
+
+    /// At rest on an 8 % grade (nose uphill), θ = atan 0.08: the
+    /// accelerometer reads (g·sin θ, 0, g·cos θ) = (0.782, 0, 9.775) m/s²
+    /// turned by the body's own pitch on its springs. Climbing therefore
+    /// reads a positive longitudinal specific force, as accelerating does,
+    /// and the rear is loaded: the body pitches nose-up of its level-ground
+    /// attitude (Δβ < 0), adding g·|Δβ| ≈ 0.025 m/s². Checks: the reading is
+    /// exactly the road-axes vector in the model's body axes (1e-9),
+    /// |f| = g (1e-9), f_x − g sin θ within (0, 0.06), f_z − g cos θ within
+    /// ±0.01.
+    #[test]
+    fn specific_force_at_rest_on_an_8_percent_grade() {
+        let s = scenario(&format!(
+            "duration_s = 5\n[road]\nclass = \"smooth\"\n[grade]\ntime_s = [0]\npercent = [8]\n{QUIET}"
+        ));
+        let sim = Simulation::new(&Config::reference(), &s).unwrap();
+        let f = first_accel(&sim.samples(EPOCH));
+        let th = 0.08f64.atan();
+        let st = sim.initial_state();
+        let attitude = sim.chassis().body_axes_attitude_rad;
+        assert!(
+            st.q[PITCH] < attitude[0],
+            "nose-up on the springs: {}",
+            st.q[PITCH]
+        );
+        let expect = sim
+            .chassis()
+            .to_body_axes(&Vector3::new(G * th.sin(), 0.0, G * th.cos()), st);
+        for k in 0..3 {
+            assert!((f[k] - expect[k]).abs() < 1e-9, "{f:?} vs {expect:?}");
+        }
+        assert!(((f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt() - G).abs() < 1e-9);
+        let dx = f[0] - G * th.sin();
+        assert!(
+            dx > 0.0 && dx < 0.06,
+            "f_x = {} (g sin θ = {})",
+            f[0],
+            G * th.sin()
+        );
+        assert!(f[1].abs() < 0.01);
+        assert!((f[2] - G * th.cos()).abs() < 0.01);
+        // And downhill (vehicle facing down): negative.
+        let s = scenario(&format!(
+            "duration_s = 5\n[road]\nclass = \"smooth\"\n[grade]\ntime_s = [0]\npercent = [-8]\n{QUIET}"
+        ));
+        let f = first_accel(
+            &Simulation::new(&Config::reference(), &s)
+                .unwrap()
+                .samples(EPOCH),
+        );
+        assert!(f[0] < -0.7);
+    }
+
+    /// At rest on 5 % banking, left side higher: f = (0, g·sin φ, g·cos φ) =
+    /// (0, 0.4897, 9.7944) m/s² turned by the body's roll, which is
+    /// left-side-up (α > 0, the load moves to the lower right wheels), so
+    /// f_y a little above g·sin φ (tolerance (0, 0.08)); |f| = g.
+    #[test]
+    fn specific_force_at_rest_on_5_percent_banking() {
+        let s = scenario(&format!(
+            "duration_s = 5\n[road]\nclass = \"smooth\"\n[banking]\ndistance_m = [0]\npercent = [5]\n{QUIET}"
+        ));
+        let sim = Simulation::new(&Config::reference(), &s).unwrap();
+        let samples = sim.samples(EPOCH);
+        let f = first_accel(&samples);
+        let phi = 0.05f64.atan();
+        assert!(sim.initial_state().q[ROLL] > sim.chassis().body_axes_attitude_rad[1]);
+        let dy = f[1] - G * phi.sin();
+        assert!(dy > 0.0 && dy < 0.08, "f_y = {}", f[1]);
+        assert!(f[0].abs() < 0.01);
+        assert!(((f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt() - G).abs() < 1e-9);
+        // The right (lower) side carries more: compressions right > left.
+        let c = samples
+            .iter()
+            .find_map(|s| match s.value {
+                SensorSample::Suspension { compression_m, .. } => Some(compression_m),
+                _ => None,
+            })
+            .unwrap();
+        assert!(c[1] > c[0] && c[3] > c[2], "{c:?}");
+    }
+
+    /// The estimator's contract on the simulator's output: at rest (smooth
+    /// road, 8 % grade and 5 % banking together, configuration D), the
+    /// paper's static balances in body axes applied to the *samples* (spring
+    /// table + anti-roll bar forces from the compressions, DESIGN.md 3.2;
+    /// specific force from the accelerometer) give the truth:
+    /// m_s = ΣF / f_z; F_rear·WB = m_s·(f_z·x_s + f_x·h_s);
+    /// Σ y_i·F_i = m_s·(f_z·y_s − f_y·h_s); plus the unsprung masses at the
+    /// wheel centres. h_s is the true sprung COG height (the estimator feeds
+    /// back its own). Exact in this model up to rounding: tolerance 1e-9 kg
+    /// relative and 1e-6 m.
+    #[test]
+    fn paper_static_equations_recover_the_truth_at_rest() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/scenarios/d_three_adults_210kg.toml"
+        ))
+        .unwrap();
+        let mut s = Scenario::from_toml_str(&text, "d").unwrap();
+        s.road.class = RoadClass::Smooth;
+        s.speed.clear();
+        s.cornering.clear();
+        let at_rest = |percent: f64| scenario::Profile {
+            distance_m: None,
+            time_s: Some(vec![0.0]),
+            percent: vec![percent],
+        };
+        s.grade = Some(at_rest(8.0));
+        s.banking = Some(at_rest(5.0));
+        s.sensors = scenario::Sensors {
+            displacement_noise_m: 0.0,
+            acceleration_noise_mps2: 0.0,
+            acceleration_bias_mps2: Some([0.0; 3]),
+            ..Default::default()
+        };
+        let cfg = Config::reference();
+        let sim = Simulation::new(&cfg, &s).unwrap();
+        let samples = sim.samples(EPOCH);
+        let c = samples
+            .iter()
+            .find_map(|x| match x.value {
+                SensorSample::Suspension { compression_m, .. } => Some(compression_m),
+                _ => None,
+            })
+            .unwrap();
+        let f = first_accel(&samples);
+        assert!(f[0] > 0.7 && f[1] > 0.4, "climbing and banked: {f:?}");
+        let tables = [
+            ride_model::SpringTable::new(&cfg.suspension.front.spring_table),
+            ride_model::SpringTable::new(&cfg.suspension.rear.spring_table),
+        ];
+        let k_arb = [
+            cfg.suspension.front.anti_roll_bar_n_per_m,
+            cfg.suspension.rear.anti_roll_bar_n_per_m,
+        ];
+        let mut force = [0.0; 4];
+        for i in 0..4 {
+            force[i] = tables[i / 2].force_n(c[i]);
+        }
+        for a in 0..2 {
+            let d = k_arb[a] * (c[2 * a] - c[2 * a + 1]);
+            force[2 * a] += d;
+            force[2 * a + 1] -= d;
+        }
+        let truth = sim.truth();
+        let sprung_h = {
+            let l = Loading::compose(&cfg, &s.occupants, &s.luggage, s.fuel_level_l).unwrap();
+            l.sprung.cog_m.z
+        };
+        let v = &cfg.vehicle;
+        let (wb, tf, tr) = (v.wheelbase_m, v.track_front_m, v.track_rear_m);
+        let m_s = force.iter().sum::<f64>() / f[2];
+        let x_s = ((force[2] + force[3]) * wb / m_s - f[0] * sprung_h) / f[2];
+        let y_moment = (force[0] - force[1]) * tf / 2.0 + (force[2] - force[3]) * tr / 2.0;
+        let y_s = (y_moment / m_s + f[1] * sprung_h) / f[2];
+        let (mf, mr) = (
+            v.empty.unsprung_mass_front_kg,
+            v.empty.unsprung_mass_rear_kg,
+        );
+        let m = m_s + 2.0 * (mf + mr);
+        let cog_x = (m_s * x_s + 2.0 * mr * wb) / m;
+        let cog_y = m_s * y_s / m;
+        assert!(
+            (m / truth.values.vehicle_mass - 1.0).abs() < 1e-9,
+            "{m} vs {}",
+            truth.values.vehicle_mass
+        );
+        assert!(
+            (cog_x - truth.values.cog_x).abs() < 1e-6,
+            "{cog_x} vs {}",
+            truth.values.cog_x
+        );
+        assert!(
+            (cog_y - truth.values.cog_y).abs() < 1e-6,
+            "{cog_y} vs {}",
+            truth.values.cog_y
+        );
+    }
+
+    /// Same seed, same samples bit for bit; another seed, other samples.
+    #[test]
+    fn deterministic_by_seed() {
+        let body = "duration_s = 20\n[road]\nclass = \"C\"\n[[speed]]\nkind = \"accelerate\"\nto_speed_kmh = 60\nrate_mps2 = 2\n\
+                    [sensors]\nframe_drop_probability = 0.01\ntimestamp_jitter_s = 0.0005\n";
+        let s = scenario(body);
+        let cfg = Config::reference();
+        let a = Simulation::new(&cfg, &s).unwrap().samples(EPOCH);
+        let b = Simulation::new(&cfg, &s).unwrap().samples(EPOCH);
+        let bits = |v: &[Timestamped<SensorSample>]| -> Vec<(u64, Vec<u64>)> {
+            v.iter()
+                .map(|s| {
+                    let vals: Vec<u64> = match s.value {
+                        SensorSample::Suspension {
+                            compression_m,
+                            alive,
+                        } => compression_m
+                            .iter()
+                            .map(|x| x.to_bits())
+                            .chain([u64::from(alive)])
+                            .collect(),
+                        SensorSample::Acceleration {
+                            specific_force_mps2,
+                            alive,
+                        } => specific_force_mps2
+                            .iter()
+                            .map(|x| x.to_bits())
+                            .chain([u64::from(alive)])
+                            .collect(),
+                        SensorSample::Status {
+                            speed_kmh,
+                            door_open,
+                        } => vec![speed_kmh.to_bits(), u64::from(door_open)],
+                    };
+                    (s.t_ns, vals)
+                })
+                .collect()
+        };
+        assert_eq!(bits(&a), bits(&b));
+        let mut s2 = s.clone();
+        s2.seed = 6;
+        let c = Simulation::new(&cfg, &s2).unwrap().samples(EPOCH);
+        assert_ne!(bits(&a), bits(&c));
+    }
+
+    /// Stream properties: time order (with jitter), rates, 4-bit counters
+    /// that count lost frames too, drops near the requested probability.
+    #[test]
+    fn stream_order_rates_counters_and_drops() {
+        let body = "duration_s = 60\n[road]\nclass = \"B\"\n[[speed]]\nkind = \"accelerate\"\nto_speed_kmh = 80\nrate_mps2 = 2\n\
+                    [sensors]\nframe_drop_probability = 0.02\ntimestamp_jitter_s = 0.002\n";
+        let sim = Simulation::new(&Config::reference(), &scenario(body)).unwrap();
+        let samples = sim.samples(EPOCH);
+        assert!(samples.windows(2).all(|w| w[0].t_ns <= w[1].t_ns));
+        let mut counts = [0usize; 3];
+        let mut last_alive: Option<u8> = None;
+        let mut gaps = 0;
+        for s in &samples {
+            match s.value {
+                SensorSample::Suspension { alive, .. } => {
+                    counts[0] += 1;
+                    assert!(alive < 16);
+                    if let Some(prev) = last_alive {
+                        if alive != (prev + 1) & 0x0F {
+                            gaps += 1;
+                        }
+                    }
+                    last_alive = Some(alive);
+                }
+                SensorSample::Acceleration { .. } => counts[1] += 1,
+                SensorSample::Status { .. } => counts[2] += 1,
+            }
+        }
+        // 6001 suspension and IMU frames and 601 status frames sent, 2 % lost.
+        for (n, sent) in counts.iter().zip([6001.0, 6000.0, 600.0]) {
+            let lost = 1.0 - *n as f64 / sent;
+            assert!((0.005..0.04).contains(&lost), "{counts:?}");
+        }
+        assert!(gaps > 50, "counter jumps {gaps}");
+    }
+
+    /// A load change: the door flag, the sprung mass and the suspension all
+    /// follow, and the truth has two phases with their times.
+    #[test]
+    fn load_change_mid_drive() {
+        let body = format!(
+            "duration_s = 40\n[road]\nclass = \"smooth\"\n\
+             [occupants.driver]\nmass_kg = 80\nstature_m = 1.8\nsex = \"male\"\n\
+             [occupants.rear_right]\nmass_kg = 90\nstature_m = 1.85\nsex = \"male\"\n\
+             [[load_change]]\ndoor_opens_s = 10\ndoor_closes_s = 16\nleave = [\"rear_right\"]\n{QUIET}"
+        );
+        let sim = Simulation::new(&Config::reference(), &scenario(&body)).unwrap();
+        let truth = sim.truth();
+        assert_eq!(truth.phases.len(), 2);
+        assert_eq!(truth.phases[1].t_start, 16.0);
+        assert_eq!(truth.phases[1].t_door_open, Some(10.0));
+        assert!(
+            (truth.phases[0].values.vehicle_mass - truth.values.vehicle_mass - 90.0).abs() < 1e-9
+        );
+        assert_eq!(truth.at(5.0).seats.rear_right, 90.0);
+        assert_eq!(truth.at(20.0).seats.rear_right, 0.0);
+        let samples = sim.samples(EPOCH);
+        let at = |t: f64| {
+            let t_ns = EPOCH + (t * 1e9) as u64;
+            samples
+                .iter()
+                .filter(|s| s.t_ns >= t_ns)
+                .find_map(|s| match s.value {
+                    SensorSample::Suspension { compression_m, .. } => Some(compression_m),
+                    _ => None,
+                })
+                .unwrap()
+        };
+        let (before, after) = (at(9.0), at(39.0));
+        // 90 kg off the rear right: it rises by several mm.
+        assert!(before[3] - after[3] > 0.008, "{before:?} {after:?}");
+        let doors: Vec<bool> = samples
+            .iter()
+            .filter_map(|s| match s.value {
+                SensorSample::Status { door_open, .. } => Some(door_open),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(doors.iter().filter(|d| **d).count(), 60);
+        let json = serde_json::to_value(&truth).unwrap();
+        assert!(json["phases"][1]["seats"]["rear_right"].as_f64() == Some(0.0));
+        assert!(json["inertia_xx"].is_number() && json["cog_x"].is_number());
+    }
+
+    /// Every scenario in tests/scenarios parses, builds, and simulates with
+    /// finite samples in time order at the configured rates. (Reads the
+    /// files, so a test-only I/O.) The drive is simulated in full.
+    #[test]
+    fn every_scenario_file_simulates() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenarios");
+        let mut paths: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        paths.sort();
+        assert!(paths.len() >= 13, "{} scenario files", paths.len());
+        let cfg = Config::reference();
+        for path in paths {
+            let name = path.display().to_string();
+            let text = std::fs::read_to_string(&path).unwrap();
+            let s = Scenario::from_toml_str(&text, &name).unwrap_or_else(|e| panic!("{e}"));
+            let sim = Simulation::new(&cfg, &s).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let t = sim.truth();
+            assert!(
+                t.values.vehicle_mass.is_finite() && t.values.inertia_zz > 0.0,
+                "{name}"
+            );
+            let mut n = 0usize;
+            let mut prev = 0u64;
+            for sample in sim.run(EPOCH) {
+                assert!(sample.t_ns >= prev, "{name}: out of order");
+                prev = sample.t_ns;
+                let finite = match sample.value {
+                    SensorSample::Suspension { compression_m, .. } => compression_m
+                        .iter()
+                        .all(|v| v.is_finite() && v.abs() < 0.15),
+                    SensorSample::Acceleration {
+                        specific_force_mps2,
+                        ..
+                    } => specific_force_mps2
+                        .iter()
+                        .all(|v| v.is_finite() && v.abs() < 40.0),
+                    SensorSample::Status { speed_kmh, .. } => speed_kmh.is_finite(),
+                };
+                assert!(finite, "{name}: {sample:?}");
+                n += 1;
+            }
+            let expected = s.duration_s * 210.0;
+            assert!(n as f64 > 0.9 * expected, "{name}: {n} samples");
+        }
+    }
+
+    /// Prints each scenario's truth and signal ranges (diagnostic:
+    /// `cargo test --release --lib sim::tests::scenario_summary -- --ignored
+    /// --nocapture`).
+    #[test]
+    #[ignore = "diagnostic printout"]
+    fn scenario_summary() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenarios");
+        let mut paths: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        paths.sort();
+        let cfg = Config::reference();
+        for path in paths {
+            let text = std::fs::read_to_string(&path).unwrap();
+            let s = Scenario::from_toml_str(&text, "x").unwrap();
+            let t0 = std::time::Instant::now();
+            let sim = Simulation::new(&cfg, &s).unwrap();
+            let (mut cmin, mut cmax) = ([f64::MAX; 4], [f64::MIN; 4]);
+            let (mut fmin, mut fmax) = ([f64::MAX; 3], [f64::MIN; 3]);
+            let mut n = 0;
+            for x in sim.run(EPOCH) {
+                n += 1;
+                match x.value {
+                    SensorSample::Suspension { compression_m, .. } => {
+                        for k in 0..4 {
+                            cmin[k] = cmin[k].min(compression_m[k]);
+                            cmax[k] = cmax[k].max(compression_m[k]);
+                        }
+                    }
+                    SensorSample::Acceleration {
+                        specific_force_mps2,
+                        ..
+                    } => {
+                        for k in 0..3 {
+                            fmin[k] = fmin[k].min(specific_force_mps2[k]);
+                            fmax[k] = fmax[k].max(specific_force_mps2[k]);
+                        }
+                    }
+                    SensorSample::Status { .. } => {}
+                }
+            }
+            let el = t0.elapsed().as_secs_f64();
+            let t = sim.truth();
+            for p in &t.phases {
+                let v = &p.values;
+                println!(
+                    "{:<32} t={:>5.1} m={:7.1} pay={:6.1} cog=({:.4},{:+.4},{:.4}) I=({:.1},{:.1},{:.1}) Ixz={:.1}",
+                    s.name,
+                    p.t_start,
+                    v.vehicle_mass,
+                    v.payload_mass,
+                    v.cog_x,
+                    v.cog_y,
+                    v.cog_z,
+                    v.inertia_xx,
+                    v.inertia_yy,
+                    v.inertia_zz,
+                    v.inertia_xz
+                );
+            }
+            println!(
+                "    {n} samples in {el:.3} s; compression mm min {:?} max {:?}; f min {:?} max {:?}",
+                cmin.map(|v| (v * 1e4).round() / 10.0),
+                cmax.map(|v| (v * 1e4).round() / 10.0),
+                fmin.map(|v| (v * 100.0).round() / 100.0),
+                fmax.map(|v| (v * 100.0).round() / 100.0)
+            );
+        }
+    }
+
+    /// Timing of a 10-minute drive (release: `cargo test --release --lib
+    /// sim::tests::ten_minute_drive_timing -- --ignored --nocapture`).
+    #[test]
+    #[ignore = "timing, run in release"]
+    fn ten_minute_drive_timing() {
+        let body = "duration_s = 600\n[road]\nclass = \"C\"\n[[speed]]\nkind = \"accelerate\"\nto_speed_kmh = 120\nrate_mps2 = 2\n";
+        let s = scenario(body);
+        let t0 = std::time::Instant::now();
+        let sim = Simulation::new(&Config::reference(), &s).unwrap();
+        let t1 = std::time::Instant::now();
+        let n = sim.run(EPOCH).count();
+        let t2 = std::time::Instant::now();
+        println!(
+            "10-minute drive at 120 km/h: setup {:.3} s, {} samples in {:.3} s",
+            (t1 - t0).as_secs_f64(),
+            n,
+            (t2 - t1).as_secs_f64()
+        );
+    }
+}
