@@ -688,7 +688,7 @@ mod tests {
     /// ω² = [p ∓ √(p² − 4·k_s·k_t/(m_b·m_u))]/2, p = (k_s+k_t)/m_u + k_s/m_b,
     /// three times each, and the warp pattern of the wheels (which the rigid
     /// body cannot follow) has ω² = (k_s + k_t)/m_u. Front corner:
-    /// 1.2536 Hz / 12.2 Hz; warp 12.16 Hz. Tolerance 1e-5 relative
+    /// 1.3441 Hz / 12.1647 Hz; warp 12.1557 Hz. Tolerance 1e-5 relative
     /// (central-difference Jacobian).
     #[test]
     fn decoupled_modes_match_the_quarter_car_closed_form() {
