@@ -15,11 +15,12 @@
 //! `estimator.update_period_s` from the first frame, and each is computed from
 //! the frames received before its instant.
 
-use crate::codec::{Database, Message};
+use crate::codec::{Database, EncodeError, Message};
 use crate::config::Config;
 use crate::estimator::estimate::Estimate;
 use crate::estimator::{Estimator, EstimatorError, Input, Sample};
 use crate::frame::{CanFrame, FrameKind, Timestamped};
+use crate::sim::SensorSample;
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
 
@@ -228,6 +229,112 @@ struct OutputMessage {
     slots: Vec<usize>,
 }
 
+/// The configured input roles resolved against the input DBC: which message
+/// and signals feed which estimator input, with their conversion to SI.
+/// Decoding (the gateway) and encoding (the simulator's log writer) share it,
+/// so a simulated drive is written exactly as the gateway will read it.
+#[derive(Debug, Clone)]
+pub struct InputMap {
+    db: Database,
+    inputs: [InputMessage; 3],
+}
+
+impl InputMap {
+    /// Resolve `config`'s `[can.*]` roles against `db`.
+    pub fn new(config: &Config, db: Database) -> Result<Self, GatewayError> {
+        let c = &config.can;
+        let s = &c.suspension;
+        let susp: Vec<_> = (0..4)
+            .map(|i| {
+                (
+                    s.signals[i].as_str(),
+                    Role::Length,
+                    s.scale[i],
+                    s.offset_m[i],
+                )
+            })
+            .collect();
+        let a = &c.acceleration;
+        let accel: Vec<_> = (0..3)
+            .map(|i| {
+                (
+                    a.signals[i].as_str(),
+                    Role::Acceleration,
+                    a.scale[i],
+                    a.offset_mps2[i],
+                )
+            })
+            .collect();
+        let v = &c.vehicle_status;
+        let suspension = input_message(
+            &db,
+            &s.message,
+            "suspension",
+            &susp,
+            s.alive_counter.as_deref(),
+        )?;
+        let acceleration = input_message(
+            &db,
+            &a.message,
+            "acceleration",
+            &accel,
+            a.alive_counter.as_deref(),
+        )?;
+        let mut status = input_message(
+            &db,
+            &v.message,
+            "vehicle_status",
+            &[(v.speed_signal.as_str(), Role::Speed, 1.0, 0.0)],
+            None,
+        )?;
+        // The door flag: a plain 0/1 signal, no unit.
+        let (_, vm) = find_message(&db, &v.message, "vehicle_status")?;
+        status.signals.push(find_signal(&db, vm, &v.door_signal)?);
+        status.factor.push(1.0);
+        status.offset.push(0.0);
+        Ok(Self {
+            db,
+            inputs: [suspension, acceleration, status],
+        })
+    }
+
+    /// Encode a simulated sensor sample into its frame: the inverse of the
+    /// gateway's decoding (SI → DBC unit, calibration undone), quantised and
+    /// range-checked by the DBC. Returns the frame and whether a value
+    /// saturated.
+    pub fn encode(&self, sample: &SensorSample) -> Result<(CanFrame, bool), EncodeError> {
+        let (which, si, alive): (usize, [f64; 4], Option<u8>) = match *sample {
+            SensorSample::Suspension {
+                compression_m,
+                alive,
+            } => (0, compression_m, Some(alive)),
+            SensorSample::Acceleration {
+                specific_force_mps2: f,
+                alive,
+            } => (1, [f[0], f[1], f[2], 0.0], Some(alive)),
+            SensorSample::Status {
+                speed_kmh,
+                door_open,
+            } => (
+                2,
+                [speed_kmh / 3.6, f64::from(u8::from(door_open)), 0.0, 0.0],
+                None,
+            ),
+        };
+        let input = &self.inputs[which];
+        let message = &self.db.messages()[input.message];
+        let mut values = [0.0; 64];
+        for (k, &i) in input.signals.iter().enumerate() {
+            values[i] = (si[k] - input.offset[k]) / input.factor[k];
+        }
+        if let (Some(i), Some(a)) = (input.alive.index, alive) {
+            values[i] = f64::from(a);
+        }
+        let (frame, report) = message.encode_frame(&values[..message.signals().len()])?;
+        Ok((frame, report.is_saturated()))
+    }
+}
+
 /// The gateway state machine.
 #[derive(Debug, Clone)]
 pub struct Gateway {
@@ -319,59 +426,10 @@ impl Gateway {
         output_db: Database,
         rng: ChaCha8Rng,
     ) -> Result<Self, GatewayError> {
-        let c = &config.can;
-        let s = &c.suspension;
-        let susp: Vec<_> = (0..4)
-            .map(|i| {
-                (
-                    s.signals[i].as_str(),
-                    Role::Length,
-                    s.scale[i],
-                    s.offset_m[i],
-                )
-            })
-            .collect();
-        let a = &c.acceleration;
-        let accel: Vec<_> = (0..3)
-            .map(|i| {
-                (
-                    a.signals[i].as_str(),
-                    Role::Acceleration,
-                    a.scale[i],
-                    a.offset_mps2[i],
-                )
-            })
-            .collect();
-        let v = &c.vehicle_status;
-        let suspension = input_message(
-            &input_db,
-            &s.message,
-            "suspension",
-            &susp,
-            s.alive_counter.as_deref(),
-        )?;
-        let acceleration = input_message(
-            &input_db,
-            &a.message,
-            "acceleration",
-            &accel,
-            a.alive_counter.as_deref(),
-        )?;
-        let mut status = input_message(
-            &input_db,
-            &v.message,
-            "vehicle_status",
-            &[(v.speed_signal.as_str(), Role::Speed, 1.0, 0.0)],
-            None,
-        )?;
-        // The door flag: a plain 0/1 signal, no unit.
-        let (_, vm) = find_message(&input_db, &v.message, "vehicle_status")?;
-        status
-            .signals
-            .push(find_signal(&input_db, vm, &v.door_signal)?);
-        status.factor.push(1.0);
-        status.offset.push(0.0);
-
+        let InputMap {
+            db: input_db,
+            inputs,
+        } = InputMap::new(config, input_db)?;
         let mut outputs = Vec::new();
         for (output, name, signals) in OUTPUTS {
             let (message, m) = find_message(&output_db, name, "output")?;
@@ -396,7 +454,7 @@ impl Gateway {
             estimator: Estimator::new(config, rng)?,
             input_db,
             output_db,
-            inputs: [suspension, acceleration, status],
+            inputs,
             outputs,
             epoch_ns: None,
             next_update_ns: None,

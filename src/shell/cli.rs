@@ -1,6 +1,6 @@
 //! The command line (DESIGN.md section 5), clap-style.
 
-use super::{ShellError, decode, load, replay, static_cmd};
+use super::{ShellError, decode, load, replay, simulate, static_cmd};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -69,6 +69,25 @@ enum Command {
         #[arg(value_name = "IN.log")]
         input: PathBuf,
     },
+    /// Simulate a drive of a known loaded vehicle: a candump log of its
+    /// sensors, and its true parameters.
+    Simulate {
+        /// Configuration file (default as for check-config).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// The scenario (see tests/scenarios/README.md).
+        #[arg(long, value_name = "FILE")]
+        scenario: PathBuf,
+        /// The candump log to write.
+        #[arg(long, short, value_name = "OUT.log")]
+        output: PathBuf,
+        /// Write the true parameters here as JSON.
+        #[arg(long, value_name = "TRUTH.json")]
+        truth: Option<PathBuf>,
+        /// Unix time of the log's first frame, s.
+        #[arg(long, value_name = "SECONDS", default_value_t = simulate::DEFAULT_START_EPOCH_S)]
+        start_epoch: u64,
+    },
     /// Decode a candump log or standard input with DBC files, like
     /// `cantools decode`.
     Decode {
@@ -136,6 +155,16 @@ pub fn dispatch(cli: Cli) -> Result<(), ShellError> {
                     quiet,
                 },
             )
+        }
+        Command::Simulate {
+            config,
+            scenario,
+            output,
+            truth,
+            start_epoch,
+        } => {
+            let loaded = load::config_or_default(config.as_deref())?;
+            simulate::run(&loaded, &scenario, &output, truth.as_deref(), start_epoch)
         }
         Command::Decode { dbc, json, log } => decode::run(&dbc, log.as_ref(), json),
     }

@@ -1,0 +1,104 @@
+//! `inertiad simulate`: a recorded drive of a known loaded vehicle, as a
+//! candump log encoded through the input DBC, and its truth as JSON.
+
+use super::ShellError;
+use super::load::{self, LoadedConfig};
+use crate::candump::{IfName, LogWriter};
+use crate::gateway::InputMap;
+use crate::sim::{Scenario, Simulation};
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// Default start of a simulated log: 2023-11-14T22:13:20Z, a fixed epoch so
+/// that the same scenario gives the same file.
+pub const DEFAULT_START_EPOCH_S: u64 = 1_700_000_000;
+
+/// Simulate `scenario_path` on the loaded configuration.
+pub fn run(
+    loaded: &LoadedConfig,
+    scenario_path: &Path,
+    output: &Path,
+    truth_path: Option<&Path>,
+    start_epoch_s: u64,
+) -> Result<(), ShellError> {
+    let text = std::fs::read_to_string(scenario_path)
+        .map_err(|e| ShellError::Data(format!("{}: cannot read: {e}", scenario_path.display())))?;
+    let scenario = Scenario::from_toml_str(&text, &scenario_path.display().to_string())
+        .map_err(|e| ShellError::Data(e.to_string()))?;
+    let sim = Simulation::new(&loaded.config, &scenario)
+        .map_err(|e| ShellError::Data(format!("{}: {e}", scenario_path.display())))?;
+    let (input_db, _) = load::dbcs(loaded)?;
+    let map =
+        InputMap::new(&loaded.config, input_db).map_err(|e| ShellError::Config(e.to_string()))?;
+    let name = loaded
+        .config
+        .can
+        .input_interfaces
+        .first()
+        .map_or("can0", String::as_str);
+    let interface =
+        IfName::new(name).map_err(|e| ShellError::Config(format!("can.input_interfaces: {e}")))?;
+
+    let start_ns = start_epoch_s
+        .checked_mul(1_000_000_000)
+        .ok_or_else(|| ShellError::Data(format!("--start-epoch {start_epoch_s} is too large")))?;
+    let (frames, saturated) = write_atomically(output, |out| {
+        let mut writer = LogWriter::new(BufWriter::with_capacity(1 << 16, out));
+        let (mut frames, mut saturated) = (0u64, 0u64);
+        for sample in sim.run(start_ns) {
+            let (frame, sat) = map.encode(&sample.value).map_err(std::io::Error::other)?;
+            saturated += u64::from(sat);
+            writer.write_frame(sample.t_ns, &interface, &frame)?;
+            frames += 1;
+        }
+        writer.flush()?;
+        Ok((frames, saturated))
+    })?;
+    if let Some(path) = truth_path {
+        let mut truth =
+            serde_json::to_value(sim.truth()).map_err(|e| ShellError::Internal(e.to_string()))?;
+        // The log's time base, so phase times (s from the start) can be aligned.
+        truth["t0"] = serde_json::json!(start_epoch_s as f64);
+        let text = serde_json::to_string_pretty(&truth)
+            .map_err(|e| ShellError::Internal(e.to_string()))?;
+        write_atomically(path, |out| {
+            out.write_all(text.as_bytes())?;
+            out.write_all(b"\n")
+        })?;
+    }
+    eprintln!(
+        "simulate: {} frames of {} written to {}{}",
+        frames,
+        scenario_path.display(),
+        output.display(),
+        if saturated > 0 {
+            format!(" ({saturated} frames with values saturated by the DBC)")
+        } else {
+            String::new()
+        }
+    );
+    Ok(())
+}
+
+/// Write through `f` into `path.partial`, fsync, and rename into place only
+/// when `f` succeeded.
+fn write_atomically<T>(
+    path: &Path,
+    f: impl FnOnce(&mut std::fs::File) -> std::io::Result<T>,
+) -> Result<T, ShellError> {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    let temp = path.with_file_name(name);
+    let fail = |e: std::io::Error| ShellError::Data(format!("{}: {e}", path.display()));
+    let result = (|| {
+        let mut file = std::fs::File::create(&temp)?;
+        let value = f(&mut file)?;
+        file.sync_all()?;
+        std::fs::rename(&temp, path)?;
+        Ok(value)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    result.map_err(fail)
+}
