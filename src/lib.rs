@@ -27,3 +27,4 @@ pub mod frame;
 pub mod gateway;
 pub mod shell;
 pub mod sim;
+pub mod validation;

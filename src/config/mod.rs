@@ -361,8 +361,9 @@ pub struct Estimator {
 pub struct StateSettings {
     /// Filter settling time before leaving INIT, s.
     pub settle_time_s: f64,
-    /// Mass rate below which the estimate is steady, kg/s.
-    pub steady_mass_rate_kg_per_s: f64,
+    /// Band the estimated mass must stay within for `hold_time_s` to be
+    /// steady, kg.
+    pub steady_band_kg: f64,
     /// How long it must stay steady to be VALID, s.
     pub hold_time_s: f64,
     /// Mean displacement step that signals a load change, m.

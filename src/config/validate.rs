@@ -341,10 +341,7 @@ impl Config {
         )?;
         let s = &e.state;
         positive("estimator.state.settle_time_s", s.settle_time_s)?;
-        positive(
-            "estimator.state.steady_mass_rate_kg_per_s",
-            s.steady_mass_rate_kg_per_s,
-        )?;
+        positive("estimator.state.steady_band_kg", s.steady_band_kg)?;
         non_negative("estimator.state.hold_time_s", s.hold_time_s)?;
         positive(
             "estimator.state.load_change_displacement_m",

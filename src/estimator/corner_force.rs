@@ -85,6 +85,8 @@ pub struct SuspensionModel {
     rear: SpringCharacteristic,
     arb_front_n_per_m: f64,
     arb_rear_n_per_m: f64,
+    damper_front_n_s_per_m: f64,
+    damper_rear_n_s_per_m: f64,
 }
 
 impl SuspensionModel {
@@ -96,7 +98,20 @@ impl SuspensionModel {
             rear: SpringCharacteristic::from_table(&s.rear.spring_table),
             arb_front_n_per_m: s.front.anti_roll_bar_n_per_m,
             arb_rear_n_per_m: s.rear.anti_roll_bar_n_per_m,
+            damper_front_n_s_per_m: s.front.damper_n_s_per_m,
+            damper_rear_n_s_per_m: s.rear.damper_n_s_per_m,
         }
+    }
+
+    /// Damper force at each corner for compression rates (m/s, positive in
+    /// bump), N. Low-passed, the dampers carry part of the body's bounce that
+    /// leaks through the 0.3 Hz filter; with them in, the vertical balance
+    /// ΣF = m·f_z holds at every frequency, not only at DC.
+    #[must_use]
+    pub fn damper_forces_n(&self, compression_rate_mps: [f64; 4]) -> [f64; 4] {
+        let [fl, fr, rl, rr] = compression_rate_mps;
+        let (cf, cr) = (self.damper_front_n_s_per_m, self.damper_rear_n_s_per_m);
+        [cf * fl, cf * fr, cr * rl, cr * rr]
     }
 
     /// Front and rear spring characteristics.

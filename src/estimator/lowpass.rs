@@ -92,6 +92,8 @@ struct ChannelState {
     s1: f64,
     s2: f64,
     y: f64,
+    /// Output one tick earlier, for the rate.
+    y_prev: f64,
 }
 
 impl ChannelState {
@@ -101,13 +103,19 @@ impl ChannelState {
         // s2 = b2·x − a2·y, s1 = b1·x − a1·y + s2, with y = x.
         let s2 = f.b[2] * x - f.a[1] * x;
         let s1 = f.b[1] * x - f.a[0] * x + s2;
-        Self { s1, s2, y: x }
+        Self {
+            s1,
+            s2,
+            y: x,
+            y_prev: x,
+        }
     }
 
     fn step(&mut self, f: &Biquad, x: f64) {
         let y = f.b[0] * x + self.s1;
         self.s1 = f.b[1] * x - f.a[0] * y + self.s2;
         self.s2 = f.b[2] * x - f.a[1] * y;
+        self.y_prev = self.y;
         self.y = y;
     }
 }
@@ -230,6 +238,15 @@ impl<const N: usize> LowPass<N> {
     #[must_use]
     pub fn output(&self) -> Option<[f64; N]> {
         self.started.then(|| self.state.map(|s| s.y))
+    }
+
+    /// Rate of change of the filtered value per second (backward difference
+    /// over the last tick; the filter is linear, so this is the low-passed
+    /// rate of the input), or `None` before the first sample.
+    #[must_use]
+    pub fn rate(&self) -> Option<[f64; N]> {
+        self.started
+            .then(|| self.state.map(|s| (s.y - s.y_prev) / self.period_s))
     }
 
     /// True once a sample has been seen.

@@ -45,6 +45,12 @@ const LOAD_CHANGE_CUTOFF_HZ: f64 = 1.0;
 /// Below this speed a load may change (people get in and out), m/s.
 const STANDSTILL_SPEED_MPS: f64 = 1.0;
 
+/// Below this speed the vehicle is parked for the accelerometer calibration, m/s.
+const PARKED_SPEED_MPS: f64 = 0.05;
+
+/// Time constant of the accelerometer's gravity calibration while parked, s.
+const GRAVITY_CALIBRATION_TAU_S: f64 = 2.0;
+
 /// One decoded input sample, in SI units and the contract's signs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Sample {
@@ -112,8 +118,13 @@ pub struct Estimator {
     restarted_s: Option<f64>,
     restart_reason: StateReason,
     unsteady_s: f64,
-    previous_mass: Option<(f64, f64)>,
+    /// Recent masses (time, kg) over the hold window, oldest first.
+    recent_mass: std::collections::VecDeque<(f64, f64)>,
     load_step_since_s: Option<f64>,
+    parked_since_s: Option<f64>,
+    last_update_s: Option<f64>,
+    /// Learned offset of the accelerometer's vertical axis, m/s².
+    vertical_bias_mps2: f64,
     /// Convergence restarts after load changes and closed doors.
     pub load_changes: u64,
 }
@@ -150,8 +161,11 @@ impl Estimator {
             restarted_s: None,
             restart_reason: StateReason::Settling,
             unsteady_s: f64::NEG_INFINITY,
-            previous_mass: None,
+            recent_mass: std::collections::VecDeque::new(),
             load_step_since_s: None,
+            parked_since_s: None,
+            last_update_s: None,
+            vertical_bias_mps2: 0.0,
             load_changes: 0,
             model,
         })
@@ -189,6 +203,11 @@ impl Estimator {
                     return;
                 }
                 self.speed_mps = Some(speed_mps);
+                if speed_mps.abs() < PARKED_SPEED_MPS && !door_open {
+                    self.parked_since_s.get_or_insert(t_s);
+                } else {
+                    self.parked_since_s = None;
+                }
                 if self.door_open && !door_open {
                     // Doors closed: whatever changed, changed; converge afresh.
                     self.restart(t_s, StateReason::DoorOpen);
@@ -272,10 +291,17 @@ impl Estimator {
             );
         };
         let accel_ok = self.acceleration.is_started() && !self.stale(Input::Acceleration, now_s);
-        let specific_force = match self.acceleration.output() {
+        let mut specific_force = match self.acceleration.output() {
             Some(f) if accel_ok => f,
             _ => [0.0, 0.0, STANDARD_GRAVITY_MPS2],
         };
+        if accel_ok {
+            self.calibrate_gravity(now_s, specific_force);
+            // m = ΣF/f_z makes the mass as sensitive to a vertical bias as to
+            // the springs: 0.05 m/s² is 0.5 % of the mass.
+            specific_force[2] -= self.vertical_bias_mps2;
+        }
+        self.last_update_s = Some(now_s);
         let mut degraded = None;
         if self.stale(Input::Suspension, now_s) {
             degraded = Some(StateReason::SuspensionStale);
@@ -296,8 +322,10 @@ impl Estimator {
         // A stale suspension holds the last estimate: new numbers would come
         // from a frozen filter.
         if degraded != Some(StateReason::SuspensionStale) {
+            let compression_rate = self.suspension.rate().unwrap_or([0.0; 4]);
             match self.model.weigh(
                 compression,
+                compression_rate,
                 specific_force,
                 self.sprung_cog_height_m,
                 self.sprung_cog_height_sigma_m,
@@ -352,6 +380,25 @@ impl Estimator {
         self.publish(now_s, state, reason)
     }
 
+    /// Parked, the accelerometer feels gravity alone, so |f| must be g: its
+    /// excess is the bias along the (near-vertical) specific force, learned
+    /// with a first-order filter and removed from f_z. Horizontal biases are
+    /// not observable from a parked car (they look like a slope) and stay.
+    fn calibrate_gravity(&mut self, now_s: f64, f: [f64; 3]) {
+        let settled = self.settings.settle_time_s;
+        let parked = self.parked_since_s.is_some_and(|t| now_s - t >= settled);
+        let restarting = self.restarted_s.is_some_and(|t| now_s - t < settled);
+        let Some(last) = self.last_update_s else {
+            return;
+        };
+        if !parked || restarting || self.first_suspension_s.is_none_or(|t| now_s - t < settled) {
+            return;
+        }
+        let norm = f.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let alpha = ((now_s - last) / GRAVITY_CALIBRATION_TAU_S).clamp(0.0, 1.0);
+        self.vertical_bias_mps2 += alpha * (norm - STANDARD_GRAVITY_MPS2 - self.vertical_bias_mps2);
+    }
+
     /// Eq. (1), (2): the COG height in the balance is the previous estimate's.
     fn feed_back(&mut self, s: &Solution) {
         self.sprung_cog_height_m = self.model.sprung_cog_height_m(&s.loaded);
@@ -360,14 +407,26 @@ impl Estimator {
         self.sprung_cog_height_sigma_m = s.sigma.cog_z * sprung_share;
     }
 
+    /// Steady: every mass in the last `hold_time_s` within `steady_band_kg`.
     fn track_steadiness(&mut self, now_s: f64, mass_kg: f64) {
-        if let Some((t, m)) = self.previous_mass {
-            let dt = now_s - t;
-            if dt > 0.0 && ((mass_kg - m) / dt).abs() > self.settings.steady_mass_rate_kg_per_s {
-                self.unsteady_s = now_s;
-            }
+        let window = self.settings.hold_time_s;
+        while self
+            .recent_mass
+            .front()
+            .is_some_and(|&(t, _)| now_s - t > window)
+        {
+            self.recent_mass.pop_front();
         }
-        self.previous_mass = Some((now_s, mass_kg));
+        self.recent_mass.push_back((now_s, mass_kg));
+        let (lo, hi) = self
+            .recent_mass
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(_, m)| {
+                (lo.min(m), hi.max(m))
+            });
+        if hi - lo > self.settings.steady_band_kg {
+            self.unsteady_s = now_s;
+        }
     }
 
     fn publish(&self, now_s: f64, state: EstimateState, reason: Option<StateReason>) -> Estimate {
@@ -450,7 +509,7 @@ pub fn steady_state(
     let mut outside = false;
     let mut solution = None;
     for _ in 0..50 {
-        let (w, out) = model.weigh(compression_m, specific_force_mps2, h, h_sigma)?;
+        let (w, out) = model.weigh(compression_m, [0.0; 4], specific_force_mps2, h, h_sigma)?;
         outside = out;
         let s = model.solve(&w, rng);
         let h_next = model.sprung_cog_height_m(&s.loaded);

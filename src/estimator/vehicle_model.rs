@@ -271,7 +271,8 @@ impl VehicleModel {
         self.fuel_mode == FuelMode::Estimated
     }
 
-    /// Weigh the vehicle: corner forces, eqs. (1') and (2'), unsprung masses,
+    /// Weigh the vehicle: corner forces (springs, anti-roll bars, dampers at
+    /// `compression_rate_mps`), eqs. (1') and (2'), unsprung masses,
     /// and the covariance of (mass, x, y) by first-order propagation of the
     /// corner-force, specific-force and COG-height uncertainties.
     ///
@@ -279,11 +280,18 @@ impl VehicleModel {
     pub fn weigh(
         &self,
         compression_m: [f64; 4],
+        compression_rate_mps: [f64; 4],
         specific_force_mps2: [f64; 3],
         sprung_cog_height_m: f64,
         sprung_cog_height_sigma_m: f64,
     ) -> Result<(Weighing, bool), BalanceError> {
-        let (forces, outside) = self.suspension.corner_forces_n(compression_m);
+        let (mut forces, outside) = self.suspension.corner_forces_n(compression_m);
+        for (f, d) in forces
+            .iter_mut()
+            .zip(self.suspension.damper_forces_n(compression_rate_mps))
+        {
+            *f += d;
+        }
         let g = &self.geometry;
         let solve = |u: &[f64; 8]| -> Result<Vector3<f64>, BalanceError> {
             let s =

@@ -1,6 +1,6 @@
 //! The command line (DESIGN.md section 5), clap-style.
 
-use super::{ShellError, decode, load, replay, simulate, static_cmd};
+use super::{ShellError, decode, load, replay, report, simulate, static_cmd};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -88,6 +88,16 @@ enum Command {
         #[arg(long, value_name = "SECONDS", default_value_t = simulate::DEFAULT_START_EPOCH_S)]
         start_epoch: u64,
     },
+    /// Run the validation scenarios and print the accuracy table beside the
+    /// paper's Table 4 (Markdown).
+    Report {
+        /// Configuration file (default as for check-config).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Folder of scenario files.
+        #[arg(long, value_name = "DIR", default_value = "tests/scenarios")]
+        scenarios: PathBuf,
+    },
     /// Decode a candump log or standard input with DBC files, like
     /// `cantools decode`.
     Decode {
@@ -165,6 +175,10 @@ pub fn dispatch(cli: Cli) -> Result<(), ShellError> {
         } => {
             let loaded = load::config_or_default(config.as_deref())?;
             simulate::run(&loaded, &scenario, &output, truth.as_deref(), start_epoch)
+        }
+        Command::Report { config, scenarios } => {
+            let loaded = load::config_or_default(config.as_deref())?;
+            report::run(&loaded, &scenarios)
         }
         Command::Decode { dbc, json, log } => decode::run(&dbc, log.as_ref(), json),
     }

@@ -10,6 +10,7 @@ mod decode;
 pub mod load;
 mod plot;
 pub mod replay;
+pub mod report;
 mod simulate;
 mod static_cmd;
 
