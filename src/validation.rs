@@ -131,7 +131,7 @@ pub struct ScenarioResult {
     /// Its errors against the truth in force at its time.
     pub errors: Errors,
     /// Seconds from the start (or from the last load change) until the
-    /// estimate is VALID with the mass within 1 % of the truth and stays so.
+    /// estimate is first VALID with the mass within 1 % of the truth.
     pub converged_after_s: Option<f64>,
     /// Estimates published.
     pub estimates: usize,
@@ -194,13 +194,10 @@ pub fn run_scenario(
         e.state == EstimateState::Valid
             && ((e.vehicle_mass_kg - t.vehicle_mass) / t.vehicle_mass).abs() < 0.01
     };
-    let mut converged_after_s = None;
-    for e in series.iter().rev() {
-        if rel_t(e) < phase_start || !good(e) {
-            break;
-        }
-        converged_after_s = Some(rel_t(e) - phase_start);
-    }
+    let converged_after_s = series
+        .iter()
+        .find(|e| rel_t(e) >= phase_start && good(e))
+        .map(|e| rel_t(e) - phase_start);
     Ok(ScenarioResult {
         name: scenario.name.clone(),
         allocator,

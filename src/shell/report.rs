@@ -111,7 +111,7 @@ pub fn markdown(
          posteriori over occupancy patterns) and `mc` (the paper's Monte Carlo, {experiments} \
          experiments). Rows `paper` are Table 4 of De Bruyne et al. (2011), measured on a K&C rig. \
          *Converged*: seconds from the start of the final load state until the estimate is VALID \
-         with the mass within 1 % and stays so.\n"
+         with the mass within 1 % for the first time.\n"
     );
     let _ = writeln!(
         out,

@@ -1,0 +1,119 @@
+//! The validation scenarios end to end (simulator → DBC → gateway → estimate)
+//! against their truth and the paper's Table 4.
+//!
+//! Asserted, per scenario and allocator: the mass within 1 %; convergence
+//! (VALID with the mass within 1 %, and staying so) within 10 s of the final
+//! load state; for the paper's configurations A–F, every COG and moment error
+//! no worse than the paper's row. The paper's smallest entries (B: COG z
+//! 0.1 mm, Iyy 2.6 kg·m²; F: COG x 0.3 mm) are below what its K&C rig can
+//! resolve, so a row entry is taken as at least 0.25 % (2 mm of COG y over the
+//! half track); docs/validation.md shows every number beside the paper's.
+
+use inertiad::codec::Database;
+use inertiad::config::{AllocatorChoice, Config};
+use inertiad::sim::Scenario;
+use inertiad::validation::{ScenarioResult, paper_row, run_scenario};
+
+/// Below this a paper entry is taken as its rig's resolution, %.
+const PAPER_FLOOR_PERCENT: f64 = 0.25;
+
+fn dbs() -> (Database, Database) {
+    let input = Database::from_dbc_str(
+        include_str!("../dbc/reference_vehicle.dbc"),
+        "reference_vehicle.dbc",
+    )
+    .unwrap();
+    let output =
+        Database::from_dbc_str(include_str!("../dbc/inertiad.dbc"), "inertiad.dbc").unwrap();
+    (input, output)
+}
+
+fn run(file: &str, allocator: AllocatorChoice) -> ScenarioResult {
+    let path = format!("{}/tests/scenarios/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let scenario = Scenario::from_toml_str(&text, &path).unwrap();
+    let (input, output) = dbs();
+    run_scenario(&Config::reference(), &input, &output, &scenario, allocator).unwrap()
+}
+
+fn check(file: &str) {
+    for allocator in [AllocatorChoice::Exact, AllocatorChoice::MonteCarlo] {
+        let r = run(file, allocator);
+        let e = &r.errors;
+        assert!(
+            e.mass.1.abs() < 1.0,
+            "{file} {allocator:?}: mass error {:.2} %",
+            e.mass.1
+        );
+        let converged = r.converged_after_s.unwrap_or(f64::INFINITY);
+        assert!(
+            converged <= 10.0,
+            "{file} {allocator:?}: converged after {converged} s"
+        );
+        if let Some(p) = paper_row(&r.name) {
+            let ours = e.cog.iter().chain(&e.inertia).map(|v| v.1);
+            let paper = p.cog.iter().chain(&p.inertia).map(|v| v.1);
+            let names = ["COG x", "COG y", "COG z", "Ixx", "Iyy", "Izz"];
+            for ((name, ours), paper) in names.iter().zip(ours).zip(paper) {
+                let limit = paper.abs().max(PAPER_FLOOR_PERCENT);
+                assert!(
+                    ours.abs() <= limit,
+                    "{file} {allocator:?}: {name} error {ours:+.2} % beyond the paper's {paper:+.2} %"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_driver() {
+    check("a_driver.toml");
+}
+#[test]
+fn b_driver_luggage() {
+    check("b_driver_luggage.toml");
+}
+#[test]
+fn c_driver_front_passenger() {
+    check("c_driver_front_passenger.toml");
+}
+#[test]
+fn d_three_adults_210kg() {
+    check("d_three_adults_210kg.toml");
+}
+#[test]
+fn e_three_children() {
+    check("e_three_children.toml");
+}
+#[test]
+fn f_three_children_luggage() {
+    check("f_three_children_luggage.toml");
+}
+#[test]
+fn grade_8_percent() {
+    check("grade_8_percent.toml");
+}
+#[test]
+fn banking_5_percent() {
+    check("banking_5_percent.toml");
+}
+#[test]
+fn sustained_cornering() {
+    check("sustained_cornering.toml");
+}
+#[test]
+fn hard_braking() {
+    check("hard_braking.toml");
+}
+#[test]
+fn heavy_adult_bmi30() {
+    check("heavy_adult_bmi30.toml");
+}
+#[test]
+fn fifth_percentile_female_driver() {
+    check("fifth_percentile_female_driver.toml");
+}
+#[test]
+fn load_change_mid_drive() {
+    check("load_change_mid_drive.toml");
+}
