@@ -53,6 +53,8 @@ pub struct ReplaySummary {
     pub counters: Counters,
     /// The last estimate.
     pub last: Option<Estimate>,
+    /// Time of the first record, s on the input's time base.
+    pub first_t_s: Option<f64>,
 }
 
 /// Run a replay with the CLI's options.
@@ -173,6 +175,7 @@ pub fn replay_into(
         match item {
             Ok(record) => {
                 summary.records += 1;
+                summary.first_t_s.get_or_insert(record.t_ns as f64 * 1e-9);
                 bytes_approx += 32 + 2 * record.frame.len() as u64;
                 gateway.handle_frame(record.t_ns, &record.frame);
                 while let Some(f) = gateway.poll_transmit() {
@@ -255,17 +258,14 @@ fn report(
         println!("no estimate: the log holds no input frames the configuration knows");
         return;
     };
-    print!(
-        "{}",
-        static_cmd::table(
-            last,
-            &format!(
-                "{}, final estimate at t = {:.1} s",
-                loaded.source_name(),
-                last.t_s.unwrap_or(0.0)
-            )
-        )
+    let first_t = s.first_t_s.unwrap_or(0.0);
+    let title = format!(
+        "final estimate, {:.1} s into {} ({})",
+        last.t_s.unwrap_or(first_t) - first_t,
+        opts.input.display(),
+        loaded.source_name()
     );
+    print!("{}", static_cmd::table(last, &title));
     if let Some(t) = truth {
         print!("{}", static_cmd::truth_table(last, t));
     }

@@ -38,17 +38,23 @@ pub fn run(
             serde_json::to_string(&estimate).map_err(|e| ShellError::Internal(e.to_string()))?;
         println!("{line}");
     } else {
-        print!("{}", table(&estimate, &loaded.source_name()));
+        print!(
+            "{}",
+            table(
+                &estimate,
+                &format!("steady-state estimate ({})", loaded.source_name())
+            )
+        );
     }
     Ok(())
 }
 
-/// The human-readable table.
+/// The human-readable table under `title`.
 #[must_use]
-pub fn table(e: &Estimate, source: &str) -> String {
+pub fn table(e: &Estimate, title: &str) -> String {
     let s = &e.sigma;
     let mut out = String::new();
-    let _ = writeln!(out, "steady-state estimate ({source})");
+    let _ = writeln!(out, "{title}");
     let _ = writeln!(
         out,
         "  state          {}{}",

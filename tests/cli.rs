@@ -1,0 +1,331 @@
+//! The `inertiad` binary as a user runs it: exit codes, one-line errors,
+//! JSON keys, determinism of replay and simulate, and the broadcast frames
+//! checked by an independent decoder (cantools).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_inertiad"))
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin()
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("the binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("inertiad-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+const DRIVE: &str = "tests/data/drives/d_three_adults_210kg.log";
+const TRUTH: &str = "tests/data/drives/d_three_adults_210kg.truth.json";
+
+#[test]
+fn check_config_good_and_bad() {
+    let o = run(&["check-config"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&["check-config", "--config", "config/inertiad.toml"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let dir = temp_dir("config");
+    let bad = dir.join("bad.toml");
+    let text = std::fs::read_to_string(root().join("config/inertiad.toml")).unwrap();
+    std::fs::write(&bad, text.replacen("mass_kg = 1680.0", "mass_kg = 0.0", 1)).unwrap();
+    let o = run(&["check-config", "--config", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(78), "EX_CONFIG");
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    assert!(
+        err.contains("bad.toml")
+            && err.contains("vehicle.empty.mass_kg")
+            && err.contains("positive"),
+        "{err}"
+    );
+
+    let o = run(&["check-config", "--config", "/nonexistent/inertiad.toml"]);
+    assert_eq!(o.status.code(), Some(78));
+    assert!(stderr(&o).contains("/nonexistent/inertiad.toml"));
+}
+
+#[test]
+fn bad_usage_exits_2() {
+    assert_eq!(run(&["static", "--disp", "1", "2"]).status.code(), Some(2));
+    assert_eq!(run(&["no-such-command"]).status.code(), Some(2));
+}
+
+/// DESIGN.md section 5: the JSON keys of an estimate.
+#[test]
+fn static_json_has_the_contract_keys() {
+    let o = run(&[
+        "static", "--disp", "12.17", "8.33", "6.34", "2.92", "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    for key in [
+        "state",
+        "vehicle_mass",
+        "payload_mass",
+        "cog_x",
+        "cog_y",
+        "cog_z",
+        "inertia_xx",
+        "inertia_yy",
+        "inertia_zz",
+    ] {
+        assert!(v[key].is_number() || v[key].is_string(), "{key} in {v}");
+    }
+    assert!(v.get("t").is_none(), "static has no time");
+    for seat in [
+        "driver",
+        "front_passenger",
+        "rear_left",
+        "rear_center",
+        "rear_right",
+        "luggage",
+    ] {
+        assert!(v["seats"][seat].is_number(), "{seat}");
+    }
+    for key in [
+        "vehicle_mass",
+        "cog_x",
+        "cog_y",
+        "cog_z",
+        "inertia_xx",
+        "inertia_yy",
+        "inertia_zz",
+    ] {
+        assert!(v["sigma"][key].as_f64().unwrap() > 0.0, "sigma {key}");
+    }
+    assert_eq!(v["state"], "VALID");
+    // 210 kg aboard (see README): within the stated 1-sigma of 7 kg.
+    assert!(
+        (v["payload_mass"].as_f64().unwrap() - 210.0).abs() < 7.5,
+        "{v}"
+    );
+}
+
+/// Same log, same bytes: the broadcast log and the JSON lines, run after run.
+#[test]
+fn replay_is_bit_identical_and_counts_bad_lines() {
+    let dir = temp_dir("replay");
+    // A copy of the drive with garbage lines in it: counted, never fatal.
+    let mut text = std::fs::read_to_string(root().join(DRIVE)).unwrap();
+    text.insert_str(
+        text.find('\n').unwrap() + 1,
+        "this is not a candump line\n(123.x) can0 200#00\n",
+    );
+    let input = dir.join("drive.log");
+    std::fs::write(&input, text).unwrap();
+    let outs: Vec<(Vec<u8>, String)> = (0..2)
+        .map(|i| {
+            let out = dir.join(format!("out{i}.log"));
+            let o = run(&[
+                "replay",
+                "--json",
+                "-o",
+                out.to_str().unwrap(),
+                input.to_str().unwrap(),
+            ]);
+            assert!(o.status.success(), "{}", stderr(&o));
+            assert!(stderr(&o).contains("2 bad lines"), "{}", stderr(&o));
+            assert!(!dir.join(format!("out{i}.log.partial")).exists());
+            (std::fs::read(&out).unwrap(), stdout(&o))
+        })
+        .collect();
+    assert_eq!(outs[0], outs[1]);
+    // 200 s at 10 Hz, five VIPE messages each.
+    assert_eq!(outs[0].1.lines().count(), 2000);
+    assert_eq!(String::from_utf8_lossy(&outs[0].0).lines().count(), 10_000);
+}
+
+#[test]
+fn replay_plot_and_truth_summary() {
+    let dir = temp_dir("plot");
+    let svg = dir.join("estimates.svg");
+    let o = run(&[
+        "replay",
+        "--plot",
+        svg.to_str().unwrap(),
+        "--truth",
+        TRUTH,
+        DRIVE,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("against the truth") && out.contains("VALID"),
+        "{out}"
+    );
+    let svg = std::fs::read_to_string(svg).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.contains("polyline") && svg.contains("Iyy"),
+        "an SVG with lines"
+    );
+}
+
+/// The simulator is deterministic: the bundled drive is what its recipe makes.
+#[test]
+fn bundled_drive_is_reproducible() {
+    let dir = temp_dir("simulate");
+    let out = dir.join("d.log");
+    let truth = dir.join("d.json");
+    let o = run(&[
+        "simulate",
+        "--scenario",
+        "tests/scenarios/d_three_adults_210kg.toml",
+        "-o",
+        out.to_str().unwrap(),
+        "--truth",
+        truth.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        std::fs::read(&out).unwrap() == std::fs::read(root().join(DRIVE)).unwrap(),
+        "log differs from the bundled one"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&truth).unwrap(),
+        std::fs::read_to_string(root().join(TRUTH)).unwrap()
+    );
+}
+
+/// The frames `replay` broadcasts, decoded by cantools (an independent DBC
+/// implementation), carry the estimates of `--json` to within the DBC's
+/// resolution (0.1 kg, 1 mm, 1 kg·m², half a step after rounding).
+#[test]
+fn broadcast_frames_decode_in_cantools_to_the_json_estimates() {
+    let dir = temp_dir("cantools");
+    let out = dir.join("vipe.log");
+    let o = run(&["replay", "--json", "-o", out.to_str().unwrap(), DRIVE]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let last: serde_json::Value = serde_json::from_str(stdout(&o).lines().last().unwrap()).unwrap();
+    let script = r#"
+import sys, json, cantools
+db = cantools.database.load_file(sys.argv[1], strict=True)
+last = {}
+for line in open(sys.argv[2]):
+    stamp, iface, frame = line.split()
+    ident, data = frame.split('#')
+    msg = db.get_message_by_frame_id(int(ident, 16))
+    last.update(msg.decode(bytes.fromhex(data), decode_choices=False))
+print(json.dumps(last))
+"#;
+    let py = Command::new("python3")
+        .args([
+            "-c",
+            script,
+            root().join("dbc/inertiad.dbc").to_str().unwrap(),
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .expect("python3 runs");
+    assert!(
+        py.status.success(),
+        "cantools is needed (pip install cantools): {}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    let dec: serde_json::Value = serde_json::from_slice(&py.stdout).unwrap();
+    let pairs = [
+        ("VehicleMass", "vehicle_mass", 0.05),
+        ("PayloadMass", "payload_mass", 0.05),
+        ("CogX", "cog_x", 0.0005),
+        ("CogY", "cog_y", 0.0005),
+        ("CogZ", "cog_z", 0.0005),
+        ("InertiaXX", "inertia_xx", 0.5),
+        ("InertiaYY", "inertia_yy", 0.5),
+        ("InertiaZZ", "inertia_zz", 0.5),
+    ];
+    for (signal, key, tol) in pairs {
+        let (a, b) = (dec[signal].as_f64().unwrap(), last[key].as_f64().unwrap());
+        assert!(
+            (a - b).abs() <= tol + 1e-9,
+            "{signal}: cantools {a} vs JSON {b}"
+        );
+    }
+    assert!(
+        (dec["MassDriver"].as_f64().unwrap() - last["seats"]["driver"].as_f64().unwrap()).abs()
+            <= 0.5 + 1e-9
+    );
+    assert_eq!(dec["EstimateState"].as_f64().unwrap(), 2.0, "VALID");
+}
+
+/// `decode --json` agrees with the frames' own bytes decoded by cantools.
+#[test]
+fn decode_json_matches_cantools() {
+    let o = run(&[
+        "decode",
+        "--json",
+        "--dbc",
+        "dbc/reference_vehicle.dbc",
+        DRIVE,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let first: serde_json::Value =
+        serde_json::from_str(stdout(&o).lines().next().unwrap()).unwrap();
+    let line = std::fs::read_to_string(root().join(DRIVE))
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .to_owned();
+    let script = r#"
+import sys, json, cantools
+db = cantools.database.load_file(sys.argv[1])
+stamp, iface, frame = sys.argv[2].split()
+ident, data = frame.split('#')
+print(json.dumps(db.decode_message(int(ident, 16), bytes.fromhex(data), decode_choices=False)))
+"#;
+    let py = Command::new("python3")
+        .args([
+            "-c",
+            script,
+            root().join("dbc/reference_vehicle.dbc").to_str().unwrap(),
+            &line,
+        ])
+        .output()
+        .expect("python3 runs");
+    assert!(
+        py.status.success(),
+        "cantools is needed: {}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    let dec: serde_json::Value = serde_json::from_slice(&py.stdout).unwrap();
+    for (k, v) in dec.as_object().unwrap() {
+        let ours = first["signals"][k].as_f64().unwrap();
+        assert!(
+            (ours - v.as_f64().unwrap()).abs() < 1e-9,
+            "{k}: {ours} vs {v}"
+        );
+    }
+}
+
+/// docs/validation.md is what `inertiad report` prints now.
+#[test]
+fn validation_doc_is_current() {
+    let o = run(&["report"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc = std::fs::read_to_string(root().join("docs/validation.md")).unwrap();
+    assert!(
+        doc == stdout(&o),
+        "docs/validation.md is stale: run `cargo run --release -- report > docs/validation.md`"
+    );
+}
