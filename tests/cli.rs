@@ -2,7 +2,7 @@
 //! JSON keys, determinism of replay and simulate, and the broadcast frames
 //! checked by an independent decoder (cantools).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn bin() -> Command {
