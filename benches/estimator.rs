@@ -11,7 +11,8 @@ use rand_chacha::rand_core::SeedableRng;
 use std::hint::black_box;
 
 /// An estimator that has seen 10 s of a loaded, standing vehicle
-/// (scenario D-like compressions), so the filters hold steady values.
+/// (configuration D at rest: `inertiad static --disp 12.17 8.33 6.34 2.92`),
+/// so the filters hold steady values.
 fn settled(allocator: AllocatorChoice, experiments: usize) -> (Estimator, f64) {
     let mut config = Config::reference();
     config.estimator.allocator = allocator;
@@ -23,7 +24,7 @@ fn settled(allocator: AllocatorChoice, experiments: usize) -> (Estimator, f64) {
         est.handle_sample(
             t,
             Sample::Suspension {
-                compression_m: [0.0035, -0.0015, -0.0040, -0.0105],
+                compression_m: [0.012_17, 0.008_33, 0.006_34, 0.002_92],
             },
         );
         est.handle_sample(

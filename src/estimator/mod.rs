@@ -417,6 +417,10 @@ impl Estimator {
         {
             self.recent_mass.pop_front();
         }
+        // A repeated update time replaces its entry, so the window stays bounded.
+        if self.recent_mass.back().is_some_and(|&(t, _)| t >= now_s) {
+            self.recent_mass.pop_back();
+        }
         self.recent_mass.push_back((now_s, mass_kg));
         let (lo, hi) = self
             .recent_mass

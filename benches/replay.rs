@@ -1,0 +1,85 @@
+//! Replay throughput over a ten-minute drive: text parsing, decoding,
+//! filtering, estimation, encoding and writing of the broadcast log, all in
+//! memory (docs/performance.md). The drive is simulated once up front from
+//! benches/data/ten_minute_drive.toml.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use inertiad::candump::{IfName, LogWriter};
+use inertiad::codec::Database;
+use inertiad::config::{AllocatorChoice, Config};
+use inertiad::gateway::{Gateway, InputMap};
+use inertiad::shell::replay::{Event, replay_into};
+use inertiad::sim::{Scenario, Simulation};
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use std::hint::black_box;
+use std::path::Path;
+
+fn dbs() -> (Database, Database) {
+    (
+        Database::from_dbc_str(
+            include_str!("../dbc/reference_vehicle.dbc"),
+            "reference_vehicle.dbc",
+        )
+        .unwrap(),
+        Database::from_dbc_str(include_str!("../dbc/inertiad.dbc"), "inertiad.dbc").unwrap(),
+    )
+}
+
+/// The drive as candump text, and its frame count.
+fn drive(config: &Config) -> (Vec<u8>, u64) {
+    let scenario = Scenario::from_toml_str(
+        include_str!("data/ten_minute_drive.toml"),
+        "ten_minute_drive.toml",
+    )
+    .unwrap();
+    let sim = Simulation::new(config, &scenario).unwrap();
+    let map = InputMap::new(config, dbs().0).unwrap();
+    let can0 = IfName::new("can0").unwrap();
+    let mut writer = LogWriter::new(Vec::new());
+    let mut frames = 0;
+    for s in sim.run(1_700_000_000_000_000_000) {
+        let (frame, _) = map.encode(&s.value).unwrap();
+        writer.write_frame(s.t_ns, &can0, &frame).unwrap();
+        frames += 1;
+    }
+    (writer.into_inner(), frames)
+}
+
+fn replay(c: &mut Criterion) {
+    let mut group = c.benchmark_group("replay_ten_minutes");
+    group.sample_size(20);
+    for (name, allocator) in [
+        ("exact", AllocatorChoice::Exact),
+        ("monte_carlo_1k", AllocatorChoice::MonteCarlo),
+    ] {
+        let mut config = Config::reference();
+        config.estimator.allocator = allocator;
+        config.estimator.monte_carlo_experiments = 1000;
+        let (log, frames) = drive(&config);
+        group.throughput(Throughput::Elements(frames));
+        let can0 = IfName::new("can0").unwrap();
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let (input, output) = dbs();
+                let gateway =
+                    Gateway::new(&config, input, output, ChaCha8Rng::seed_from_u64(1)).unwrap();
+                let mut out = LogWriter::new(std::io::sink());
+                let summary = replay_into(gateway, &log[..], Path::new("bench"), |e| match e {
+                    Event::Frame(t, f) => out.write_frame(t, &can0, &f),
+                    Event::Estimate(e) => {
+                        black_box(e);
+                        Ok(())
+                    }
+                    Event::Progress(_) => Ok(()),
+                })
+                .unwrap();
+                black_box(summary.records)
+            });
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, replay);
+criterion_main!(benches);
