@@ -18,7 +18,8 @@ use serde::{Deserialize, Serialize};
 /// The default configuration: the reference vehicle, embedded in the binary.
 pub const REFERENCE_TOML: &str = include_str!("../../config/inertiad.toml");
 
-/// A configuration error: which key, and what is wrong with it.
+/// An error in a TOML file (configuration or scenario): where, which key, and
+/// what is wrong with it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ConfigError {
     /// The text is not TOML, or does not match the schema (unknown key,
@@ -474,18 +475,7 @@ impl Default for Daemon {
 impl Config {
     /// Parse and validate TOML text; `source_name` names it in errors.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, ConfigError> {
-        let config: Config = toml::from_str(text).map_err(|e| {
-            let (line, column) = e
-                .span()
-                .map(|s| line_column(text, s.start))
-                .unwrap_or((1, 1));
-            ConfigError::Syntax {
-                source_name: source_name.to_owned(),
-                line,
-                column,
-                message: e.message().trim().to_owned(),
-            }
-        })?;
+        let config: Config = parse_toml(text, source_name)?;
         config
             .validate()
             .map_err(|(key, reason)| ConfigError::Invalid {
@@ -519,6 +509,24 @@ impl Config {
             (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
         })
     }
+}
+
+/// Parse TOML text into `T` (the schema's serde types), reporting a syntax or
+/// schema error with its line and column. Shared by every TOML file the crate
+/// reads (configuration, scenarios).
+pub fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    source_name: &str,
+) -> Result<T, ConfigError> {
+    toml::from_str(text).map_err(|e| {
+        let (line, column) = e.span().map_or((1, 1), |s| line_column(text, s.start));
+        ConfigError::Syntax {
+            source_name: source_name.to_owned(),
+            line,
+            column,
+            message: e.message().trim().to_owned(),
+        }
+    })
 }
 
 fn line_column(text: &str, byte: usize) -> (usize, usize) {

@@ -5,6 +5,7 @@
 //! (sysexits: 78 for a bad configuration, 65 for bad input data, 70 for an
 //! internal error; 2 for bad usage, from clap).
 
+mod atomic;
 mod cli;
 mod decode;
 pub mod load;

@@ -7,6 +7,7 @@
 //! renamed only when complete.
 
 use super::ShellError;
+use super::atomic::AtomicFile;
 use super::load::{self, LoadedConfig};
 use super::plot;
 use super::static_cmd;
@@ -87,11 +88,7 @@ pub fn run(loaded: &LoadedConfig, opts: &ReplayOptions) -> Result<(), ShellError
         let size = f.metadata().ok().map(|m| m.len());
         (Box::new(BufReader::with_capacity(1 << 16, f)), size)
     };
-    let output = opts
-        .output
-        .as_deref()
-        .map(PartialFile::create)
-        .transpose()?;
+    let output = opts.output.as_deref().map(AtomicFile::create).transpose()?;
     let stdout = io::stdout();
     let mut json_out = opts
         .json
@@ -283,55 +280,4 @@ pub fn read_truth(path: &Path) -> Result<serde_json::Value, ShellError> {
             e.column()
         ))
     })
-}
-
-/// A file written under a temporary name and renamed into place when
-/// complete, so no partial output is ever passed off as complete.
-struct PartialFile {
-    file: File,
-    temp: PathBuf,
-    path: PathBuf,
-    committed: bool,
-}
-
-impl PartialFile {
-    fn create(path: &Path) -> Result<Self, ShellError> {
-        let mut name = path.file_name().unwrap_or_default().to_os_string();
-        name.push(".partial");
-        let temp = path.with_file_name(name);
-        let file = File::create(&temp)
-            .map_err(|e| ShellError::Data(format!("{}: cannot create: {e}", temp.display())))?;
-        Ok(Self {
-            file,
-            temp,
-            path: path.to_owned(),
-            committed: false,
-        })
-    }
-
-    fn file(&self) -> &File {
-        &self.file
-    }
-
-    fn commit(mut self) -> Result<(), ShellError> {
-        self.file
-            .sync_all()
-            .map_err(|e| ShellError::Data(format!("{}: {e}", self.temp.display())))?;
-        std::fs::rename(&self.temp, &self.path).map_err(|e| {
-            ShellError::Data(format!(
-                "{}: cannot rename into place: {e}",
-                self.path.display()
-            ))
-        })?;
-        self.committed = true;
-        Ok(())
-    }
-}
-
-impl Drop for PartialFile {
-    fn drop(&mut self) {
-        if !self.committed {
-            let _ = std::fs::remove_file(&self.temp);
-        }
-    }
 }

@@ -2,6 +2,7 @@
 //! candump log encoded through the input DBC, and its truth as JSON.
 
 use super::ShellError;
+use super::atomic::write_atomically;
 use super::load::{self, LoadedConfig};
 use crate::candump::{IfName, LogWriter};
 use crate::gateway::InputMap;
@@ -61,7 +62,7 @@ pub fn run(
         truth["t0"] = serde_json::json!(start_epoch_s as f64);
         let text = serde_json::to_string_pretty(&truth)
             .map_err(|e| ShellError::Internal(e.to_string()))?;
-        write_atomically(path, |out| {
+        write_atomically(path, |mut out| {
             out.write_all(text.as_bytes())?;
             out.write_all(b"\n")
         })?;
@@ -78,27 +79,4 @@ pub fn run(
         }
     );
     Ok(())
-}
-
-/// Write through `f` into `path.partial`, fsync, and rename into place only
-/// when `f` succeeded.
-fn write_atomically<T>(
-    path: &Path,
-    f: impl FnOnce(&mut std::fs::File) -> std::io::Result<T>,
-) -> Result<T, ShellError> {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(".partial");
-    let temp = path.with_file_name(name);
-    let fail = |e: std::io::Error| ShellError::Data(format!("{}: {e}", path.display()));
-    let result = (|| {
-        let mut file = std::fs::File::create(&temp)?;
-        let value = f(&mut file)?;
-        file.sync_all()?;
-        std::fs::rename(&temp, path)?;
-        Ok(value)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temp);
-    }
-    result.map_err(fail)
 }

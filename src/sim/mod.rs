@@ -825,10 +825,10 @@ mod tests {
                 SensorSample::Suspension { alive, .. } => {
                     counts[0] += 1;
                     assert!(alive < 16);
-                    if let Some(prev) = last_alive {
-                        if alive != (prev + 1) & 0x0F {
-                            gaps += 1;
-                        }
+                    if let Some(prev) = last_alive
+                        && alive != (prev + 1) & 0x0F
+                    {
+                        gaps += 1;
                     }
                     last_alive = Some(alive);
                 }

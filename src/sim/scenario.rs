@@ -15,32 +15,9 @@ use serde::{Deserialize, Serialize};
 use super::anthropometry::Sex;
 use super::manoeuvre::Manoeuvre;
 
-/// A scenario error: which key, and what is wrong with it.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ScenarioError {
-    /// The text is not TOML or does not match the schema.
-    #[error("{source_name}:{line}:{column}: {message}")]
-    Syntax {
-        /// Where the text came from.
-        source_name: String,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        column: usize,
-        /// What the parser says.
-        message: String,
-    },
-    /// A value parsed but is not acceptable.
-    #[error("{source_name}: {key}: {reason}")]
-    Invalid {
-        /// Where the text came from.
-        source_name: String,
-        /// Dotted path of the key, e.g. `speed[2].rate_mps2`.
-        key: String,
-        /// What is wrong with it.
-        reason: String,
-    },
-}
+/// A scenario that cannot be read: the same shape as a configuration error
+/// (syntax with line and column, or a key and the reason).
+pub type ScenarioError = crate::config::ConfigError;
 
 /// A whole scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -411,18 +388,7 @@ pub struct LoadChange {
 impl Scenario {
     /// Parse and validate TOML text; `source_name` names it in errors.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, ScenarioError> {
-        let scenario: Scenario = toml::from_str(text).map_err(|e| {
-            let (line, column) = e
-                .span()
-                .map(|s| line_column(text, s.start))
-                .unwrap_or((1, 1));
-            ScenarioError::Syntax {
-                source_name: source_name.to_owned(),
-                line,
-                column,
-                message: e.message().trim().to_owned(),
-            }
-        })?;
+        let scenario: Scenario = crate::config::parse_toml(text, source_name)?;
         scenario
             .validate()
             .map_err(|(key, reason)| ScenarioError::Invalid {
@@ -861,13 +827,6 @@ fn within(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), (String, String)> {
         return Err((key.into(), format!("{v} is outside [{lo}, {hi}]")));
     }
     Ok(())
-}
-
-fn line_column(text: &str, byte: usize) -> (usize, usize) {
-    let before = &text[..byte.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, str::len) + 1;
-    (line, column)
 }
 
 #[cfg(test)]

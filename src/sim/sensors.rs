@@ -93,7 +93,7 @@ impl SensorSettings {
         let mut cycle_ns = [0u64; 3];
         for (k, (key, cycle_s)) in cycles.iter().enumerate() {
             let ns = (cycle_s * 1e9).round();
-            if !(ns >= STEP_NS as f64 && ns <= 10e9) || (ns as u64) % STEP_NS != 0 {
+            if !(ns >= STEP_NS as f64 && ns <= 10e9 && (ns as u64).is_multiple_of(STEP_NS)) {
                 return Err(SimError::Invalid {
                     key: (*key).into(),
                     reason: format!(
@@ -142,6 +142,6 @@ impl SensorSettings {
     /// from the start.
     #[must_use]
     pub fn due(&self, k: usize, t_ns: u64) -> bool {
-        t_ns >= self.phase_ns[k] && (t_ns - self.phase_ns[k]) % self.cycle_ns[k] == 0
+        t_ns >= self.phase_ns[k] && (t_ns - self.phase_ns[k]).is_multiple_of(self.cycle_ns[k])
     }
 }

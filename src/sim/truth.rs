@@ -148,25 +148,9 @@ pub fn fuel_body(config: &Config, level_l: f64) -> Result<MassProperties, String
     Ok(MassProperties::point(dm, f.tank_center_m.to_iso()))
 }
 
-/// Mass at each allocation point, kg (DESIGN.md 5 `seats`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct SeatMasses {
-    /// Driver.
-    pub driver: f64,
-    /// Front passenger.
-    pub front_passenger: f64,
-    /// Rear left.
-    pub rear_left: f64,
-    /// Rear centre.
-    pub rear_center: f64,
-    /// Rear right.
-    pub rear_right: f64,
-    /// All luggage.
-    pub luggage: f64,
-    /// Fuel relative to the empty data (present when the scenario sets a level).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fuel: Option<f64>,
-}
+/// Mass at each allocation point, kg (DESIGN.md 5 `seats`): the estimate's
+/// own type, so truth and estimate serialise alike.
+pub use crate::estimator::estimate::SeatMasses;
 
 /// One load state composed.
 #[derive(Debug, Clone, PartialEq)]
