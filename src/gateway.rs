@@ -499,10 +499,11 @@ impl Gateway {
             _ => Input::Status,
         };
         if let Some(ok) = alive {
-            self.estimator.set_input_valid(role, ok);
             if !ok {
+                self.estimator.handle_invalid_frame(t_s, role);
                 return;
             }
+            self.estimator.set_input_valid(role, true);
         }
         let sample = match role {
             Input::Suspension => Sample::Suspension {

@@ -222,6 +222,16 @@ impl Estimator {
         self.input_valid[input as usize] = valid;
     }
 
+    /// A frame of `input` arrived at `t_s` but failed its checks (an alive
+    /// counter that did not advance): the message is present, so it is not
+    /// stale, but it is invalid, and its values are not used, until a frame
+    /// passes again. Reported as `*Invalid` rather than, a few cycles later,
+    /// `*Stale`.
+    pub fn handle_invalid_frame(&mut self, t_s: f64, input: Input) {
+        self.last_seen_s[input as usize] = Some(t_s);
+        self.input_valid[input as usize] = false;
+    }
+
     /// A load change is a lasting step of the fast mean compression away from
     /// the slow one while the vehicle stands (DESIGN.md 3.8): restart the slow
     /// filters from the fast ones rather than wait out the 0.3 Hz filter.
