@@ -1,6 +1,6 @@
 //! The command line (DESIGN.md section 5), clap-style.
 
-use super::{ShellError, decode, load, replay, static_cmd};
+use super::{ShellError, daemon, decode, load, replay, static_cmd};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -15,6 +15,14 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The live daemon: read the inputs from SocketCAN, broadcast the
+    /// `VIPE_*` frames every update period, until SIGTERM (SIGHUP reloads
+    /// the configuration).
+    Run {
+        /// Configuration file.
+        #[arg(long, value_name = "FILE", default_value = load::DEFAULT_CONFIG_PATH)]
+        config: PathBuf,
+    },
     /// Validate a configuration file and exit (0 when it is good).
     CheckConfig {
         /// Configuration file (default: /etc/inertiad/inertiad.toml if present,
@@ -93,6 +101,7 @@ pub fn parse() -> Cli {
 /// Run the chosen subcommand.
 pub fn dispatch(cli: Cli) -> Result<(), ShellError> {
     match cli.command {
+        Command::Run { config } => daemon::run(Some(&config)),
         Command::CheckConfig { config } => {
             let loaded = load::config_or_default(config.as_deref())?;
             println!(

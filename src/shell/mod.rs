@@ -6,6 +6,7 @@
 //! internal error; 2 for bad usage, from clap).
 
 mod cli;
+pub mod daemon;
 mod decode;
 pub mod load;
 mod plot;

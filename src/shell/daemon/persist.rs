@@ -1,0 +1,130 @@
+//! The state file: the last good estimate, kept across restarts.
+//!
+//! Owns: its format (JSON, tagged with [`Config::vehicle_hash`] so that an
+//! estimate is never restored into another vehicle), the atomic write
+//! (temporary file in the same folder, `fsync`, `rename`, `fsync` of the
+//! folder: a crash leaves the old file or the new one, never half of one),
+//! and the checks on reading it back.
+//!
+//! [`Config::vehicle_hash`]: crate::config::Config::vehicle_hash
+
+use crate::estimator::estimate::Estimate;
+use serde::{Deserialize, Serialize};
+use std::fs::{self, File};
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+/// File name of the state file in the state directory.
+pub const STATE_FILE: &str = "estimate.json";
+/// Version of the state file format.
+pub const FORMAT: u32 = 1;
+
+/// What the state file holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateFile {
+    /// Format version ([`FORMAT`]).
+    pub format: u32,
+    /// The vehicle's name, for people reading the file.
+    pub vehicle: String,
+    /// [`crate::config::Config::vehicle_hash`] as 16 hex digits.
+    pub vehicle_hash: String,
+    /// The estimate.
+    pub estimate: Estimate,
+}
+
+/// The outcome of looking for a state file at start.
+#[derive(Debug)]
+pub enum Restore {
+    /// No state file: start from nothing.
+    Missing,
+    /// A matching estimate.
+    Found(Box<Estimate>),
+    /// A file that cannot be read or parsed (reported, ignored).
+    Corrupt(String),
+    /// A file of another vehicle configuration (reported, ignored).
+    Foreign {
+        /// The tag in the file.
+        found: String,
+        /// This configuration's tag.
+        expected: String,
+    },
+}
+
+/// The tag of a vehicle hash.
+#[must_use]
+pub fn tag(hash: u64) -> String {
+    format!("{hash:016x}")
+}
+
+/// Path of the state file in `dir`.
+#[must_use]
+pub fn path_in(dir: &Path) -> PathBuf {
+    dir.join(STATE_FILE)
+}
+
+/// Read the state file in `dir` and check it against `hash`.
+#[must_use]
+pub fn load(dir: &Path, hash: u64) -> Restore {
+    let path = path_in(dir);
+    let text = match fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Restore::Missing,
+        Err(e) => return Restore::Corrupt(format!("{}: cannot read: {e}", path.display())),
+    };
+    let file: StateFile = match serde_json::from_str(&text) {
+        Ok(f) => f,
+        Err(e) => {
+            return Restore::Corrupt(format!(
+                "{}:{}:{}: {e}",
+                path.display(),
+                e.line(),
+                e.column()
+            ));
+        }
+    };
+    if file.format != FORMAT {
+        return Restore::Corrupt(format!(
+            "{}: format {} (this version reads {FORMAT})",
+            path.display(),
+            file.format
+        ));
+    }
+    let expected = tag(hash);
+    if file.vehicle_hash != expected {
+        return Restore::Foreign {
+            found: file.vehicle_hash,
+            expected,
+        };
+    }
+    Restore::Found(Box::new(file.estimate))
+}
+
+/// Write `estimate` atomically as the state file in `dir` (created if
+/// missing). Returns the file's path.
+pub fn save(dir: &Path, hash: u64, vehicle: &str, estimate: &Estimate) -> io::Result<PathBuf> {
+    fs::create_dir_all(dir)?;
+    let path = path_in(dir);
+    let temp = dir.join(format!("{STATE_FILE}.tmp"));
+    let file = StateFile {
+        format: FORMAT,
+        vehicle: vehicle.to_owned(),
+        vehicle_hash: tag(hash),
+        estimate: *estimate,
+    };
+    let mut text = serde_json::to_vec_pretty(&file).map_err(io::Error::other)?;
+    text.push(b'\n');
+    let result = (|| {
+        let mut f = File::create(&temp)?;
+        f.write_all(&text)?;
+        f.sync_all()?;
+        drop(f);
+        fs::rename(&temp, &path)?;
+        // The rename itself is durable once the folder is synced.
+        File::open(dir)?.sync_all()
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&temp);
+    }
+    result.map(|()| path)
+}
