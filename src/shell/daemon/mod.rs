@@ -457,7 +457,6 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
                 };
             }
         }
-        self.update_status();
     }
 
     /// Close a link that failed and schedule its reopening.
@@ -727,6 +726,7 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
                 && retry_at <= mono
             {
                 self.try_open(i);
+                self.update_status();
             }
         }
         self.flush_tx();
@@ -853,6 +853,7 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
                     for i in 0..self.slots.len() {
                         self.try_open(i);
                     }
+                    self.update_status();
                 }
                 self.health.reloads += 1;
                 info!(

@@ -1,0 +1,875 @@
+//! The live daemon's loop over the in-memory bus, under tokio's paused clock
+//! (time is virtual, so every instant below is exact and the tests take
+//! milliseconds): broadcast schedule, supervision, reconnection, ENOBUFS,
+//! persistence, reload, shutdown; and the same estimates as `replay`.
+//!
+//! Frames are those of the reference vehicle standing with a payload:
+//! `SUSP_Displacement` and `IMU_Accel` every 10 ms, `VEH_Status` every
+//! 100 ms, all from `T0`. Updates are due every 100 ms from the first frame.
+
+use inertiad::candump::{IfName, LogWriter};
+use inertiad::codec::Database;
+use inertiad::config::{Config, REFERENCE_TOML};
+use inertiad::estimator::estimate::{Estimate, EstimateState, StateReason};
+use inertiad::frame::{CanFrame, FrameKind};
+use inertiad::shell::daemon::bus::{Link, MemoryBus, Received};
+use inertiad::shell::daemon::clock::TokioClock;
+use inertiad::shell::daemon::notify::{Notice, RecordingNotifier};
+use inertiad::shell::daemon::persist::{self, Restore, StateFile};
+use inertiad::shell::daemon::signals::Control;
+use inertiad::shell::daemon::{self, Options, Report};
+use inertiad::shell::replay::{Event, replay_into};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use tokio::sync::mpsc;
+use tokio::task::JoinHandle;
+
+/// Start of the input time base: 2023-11-14T22:13:20Z, in ns.
+const T0: u64 = 1_700_000_000_000_000_000;
+const MS: u64 = 1_000_000;
+const S: u64 = 1_000_000_000;
+
+/// `VIPE_Mass`, `VIPE_Cog`, `VIPE_Inertia`, `VIPE_Occupancy`,
+/// `VIPE_Uncertainty` in `dbc/inertiad.dbc`, the order they are sent in.
+const VIPE_IDS: [u32; 5] = [0x6A0, 0x6A1, 0x6A2, 0x6A3, 0x6A4];
+
+fn manifest(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+/// The reference configuration with absolute DBC paths, `state_dir`, and
+/// the given interfaces; `extra` replaces text (from, to).
+fn config_text(state_dir: &Path, inputs: &[&str], output: &str, extra: &[(&str, &str)]) -> String {
+    let mut t = REFERENCE_TOML
+        .replace(
+            "input_dbc = \"../dbc/reference_vehicle.dbc\"",
+            &format!(
+                "input_dbc = \"{}\"",
+                manifest("dbc/reference_vehicle.dbc").display()
+            ),
+        )
+        .replace(
+            "output_dbc = \"../dbc/inertiad.dbc\"",
+            &format!(
+                "output_dbc = \"{}\"",
+                manifest("dbc/inertiad.dbc").display()
+            ),
+        )
+        .replace(
+            "state_directory = \"/var/lib/inertiad\"",
+            &format!("state_directory = \"{}\"", state_dir.display()),
+        )
+        .replace(
+            "input_interfaces = [\"can0\"]",
+            &format!(
+                "input_interfaces = [{}]",
+                inputs
+                    .iter()
+                    .map(|i| format!("\"{i}\""))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )
+        .replace(
+            "output_interface = \"can0\"",
+            &format!("output_interface = \"{output}\""),
+        );
+    for (from, to) in extra {
+        assert!(t.contains(from), "the reference config has `{from}`");
+        t = t.replace(from, to);
+    }
+    t
+}
+
+/// Frames of the reference vehicle standing still, built with the input DBC.
+struct Drive {
+    db: Database,
+    susp_counter: u64,
+    imu_counter: u64,
+}
+
+impl Drive {
+    fn new() -> Self {
+        let text = std::fs::read_to_string(manifest("dbc/reference_vehicle.dbc")).unwrap();
+        Self {
+            db: Database::from_dbc_str(&text, "reference_vehicle.dbc").unwrap(),
+            susp_counter: 0,
+            imu_counter: 0,
+        }
+    }
+
+    fn encode(&self, message: &str, values: &[(&str, f64)]) -> CanFrame {
+        let m = self.db.message_by_name(message).unwrap();
+        let mut all = vec![0.0; m.signals().len()];
+        for (name, v) in values {
+            all[m.signal_index(name).unwrap()] = *v;
+        }
+        m.encode_frame(&all).unwrap().0
+    }
+
+    fn suspension(&mut self, disp_mm: [f64; 4], frozen: bool) -> CanFrame {
+        if !frozen {
+            self.susp_counter = (self.susp_counter + 1) % 16;
+        }
+        self.encode(
+            "SUSP_Displacement",
+            &[
+                ("SuspDispFL", disp_mm[0]),
+                ("SuspDispFR", disp_mm[1]),
+                ("SuspDispRL", disp_mm[2]),
+                ("SuspDispRR", disp_mm[3]),
+                ("SuspAliveCounter", self.susp_counter as f64),
+            ],
+        )
+    }
+
+    fn imu(&mut self) -> CanFrame {
+        self.imu_counter = (self.imu_counter + 1) % 16;
+        self.encode(
+            "IMU_Accel",
+            &[
+                ("AccelLong", 0.0),
+                ("AccelLat", 0.0),
+                ("AccelVert", 9.807),
+                ("ImuAliveCounter", self.imu_counter as f64),
+            ],
+        )
+    }
+
+    fn status(&self) -> CanFrame {
+        self.encode("VEH_Status", &[("VehSpeed", 0.0), ("DoorOpen", 0.0)])
+    }
+
+    /// `[from, to)` in ns after `T0`, one 10 ms tick at a time; `susp`
+    /// decides per tick whether a suspension frame is sent and whether its
+    /// counter is frozen.
+    fn ticks(
+        &mut self,
+        from: u64,
+        to: u64,
+        mut susp: impl FnMut(u64) -> Option<bool>,
+    ) -> Vec<(u64, CanFrame)> {
+        let mut out = Vec::new();
+        let mut t = from;
+        while t < to {
+            // A little body bounce, so the filters have something to do.
+            let k = (t / (10 * MS)) as f64;
+            let bounce = 0.3 * (k * 0.37).sin();
+            let disp = [12.0 + bounce, 11.0 - bounce, 18.0 + bounce, 17.5 - bounce];
+            if let Some(frozen) = susp(t) {
+                out.push((T0 + t, self.suspension(disp, frozen)));
+            }
+            out.push((T0 + t + MS, self.imu()));
+            if t.is_multiple_of(100 * MS) {
+                out.push((T0 + t + 2 * MS, self.status()));
+            }
+            t += 10 * MS;
+        }
+        out
+    }
+
+    fn steady(&mut self, from: u64, to: u64) -> Vec<(u64, CanFrame)> {
+        self.ticks(from, to, |_| Some(false))
+    }
+}
+
+/// A daemon on a memory bus, spawned under the paused clock.
+struct Harness {
+    bus: MemoryBus,
+    clock: TokioClock,
+    notifier: RecordingNotifier,
+    control: mpsc::Sender<Control>,
+    estimates: mpsc::UnboundedReceiver<Estimate>,
+    task: JoinHandle<Report>,
+    config_path: PathBuf,
+}
+
+impl Harness {
+    /// Start with `config` written to `dir/inertiad.toml`, and wait for
+    /// READY (sockets open); the clock reads `T0` then.
+    async fn start(dir: &Path, config: &str, bus: MemoryBus) -> Self {
+        let config_path = dir.join("inertiad.toml");
+        std::fs::write(&config_path, config).unwrap();
+        let (loaded, gateway) = daemon::load(&config_path).unwrap();
+        let clock = TokioClock::starting_at(T0);
+        let notifier = RecordingNotifier::default();
+        let (control, rx) = mpsc::channel(8);
+        let (tap, estimates) = mpsc::unbounded_channel();
+        let mut options = Options::new(config_path.clone());
+        options.estimates = Some(tap);
+        let task = tokio::spawn(daemon::run_daemon(
+            loaded,
+            gateway,
+            bus.clone(),
+            clock,
+            notifier.clone(),
+            rx,
+            options,
+        ));
+        while !notifier.notices().contains(&Notice::Ready) {
+            tokio::task::yield_now().await;
+        }
+        Self {
+            bus,
+            clock,
+            notifier,
+            control,
+            estimates,
+            task,
+            config_path,
+        }
+    }
+
+    /// Deliver each frame on `interface` at its stamp.
+    async fn play(&self, interface: &str, frames: &[(u64, CanFrame)]) {
+        for &(t, f) in frames {
+            tokio::time::sleep_until(self.clock.instant_of(t)).await;
+            self.bus.push(interface, t, f);
+        }
+    }
+
+    /// Let virtual time run to `T0 + t`.
+    async fn until(&self, t: u64) {
+        tokio::time::sleep_until(self.clock.instant_of(T0 + t)).await;
+    }
+
+    fn drain(&mut self) -> Vec<Estimate> {
+        let mut out = Vec::new();
+        while let Ok(e) = self.estimates.try_recv() {
+            out.push(e);
+        }
+        out
+    }
+
+    async fn stop(self) -> (Report, Vec<Notice>) {
+        // Let the daemon take what was pushed at this instant first.
+        for _ in 0..16 {
+            tokio::task::yield_now().await;
+        }
+        self.control.send(Control::Shutdown).await.unwrap();
+        let report = self.task.await.unwrap();
+        (report, self.notifier.notices())
+    }
+}
+
+/// Estimate time as ns after T0 (integer ms precision).
+fn t_of(e: &Estimate) -> u64 {
+    ((e.t_s.unwrap() - T0 as f64 * 1e-9) * 1e3).round() as u64 * MS
+}
+
+fn state(e: &Estimate) -> (EstimateState, Option<StateReason>) {
+    (e.state, e.reason)
+}
+
+#[tokio::test(start_paused = true)]
+async fn broadcasts_five_frames_every_period_and_never_reads_its_own() {
+    let dir = tempfile::tempdir().unwrap();
+    // Input and output on the same interface: the kernel filters must keep
+    // the daemon's broadcasts (looped back by the bus) out of its input.
+    let bus = MemoryBus::with_interfaces(&["can0"]);
+    let h = Harness::start(
+        dir.path(),
+        &config_text(dir.path(), &["can0"], "can0", &[]),
+        bus,
+    )
+    .await;
+    let frames = Drive::new().steady(0, 3 * S);
+    h.play("can0", &frames).await;
+    // 1 s of silence after the last frame (at 2.992 s).
+    h.until(4 * S).await;
+    let sent = h.bus.sent();
+    let (report, notices) = h.stop().await;
+
+    // Updates at 0.1 s .. 3.9 s: 39 of them, 5 frames each, in DBC order.
+    assert_eq!(sent.len(), 39 * 5);
+    let start = sent[0].at;
+    for (k, chunk) in sent.chunks(5).enumerate() {
+        let ids: Vec<u32> = chunk.iter().map(|s| s.frame.id).collect();
+        assert_eq!(ids, VIPE_IDS, "update {k}");
+        assert!(chunk.iter().all(|s| s.at == chunk[0].at));
+        let at = chunk[0].at - start;
+        // While frames flow (every 10 ms, the first on the due instant),
+        // an update goes out with the frame at its instant; on a silent bus
+        // the timer sends it 20 ms late.
+        let expected_ms = if k < 29 {
+            100 * k as u64
+        } else {
+            100 * k as u64 + 20
+        };
+        assert_eq!(at, Duration::from_millis(expected_ms), "update {k}");
+    }
+    assert_eq!(report.counters.frames, frames.len() as u64);
+    assert_eq!(report.counters.unknown_id, 0);
+    assert_eq!(report.counters.decoded, frames.len() as u64);
+    assert_eq!(report.health.tx_sent, 39 * 5);
+    assert_eq!(report.health.tx_dropped, 0);
+    // The silent second ends DEGRADED: suspension stale.
+    assert_eq!(
+        state(&report.last.unwrap()),
+        (EstimateState::Degraded, Some(StateReason::SuspensionStale))
+    );
+    assert_eq!(
+        notices.first(),
+        Some(&Notice::Status("reading can0, sending on can0".into()))
+    );
+    assert_eq!(notices.get(1), Some(&Notice::Ready));
+    assert_eq!(notices.last(), Some(&Notice::Stopping));
+}
+
+#[tokio::test(start_paused = true)]
+async fn stale_suspension_degrades_within_ten_cycles_and_recovers() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = MemoryBus::with_interfaces(&["can0"]);
+    let mut h = Harness::start(
+        dir.path(),
+        &config_text(dir.path(), &["can0"], "can0", &[]),
+        bus,
+    )
+    .await;
+    // Suspension frames stop from 7.00 s to 7.50 s (the last one at 6.99 s).
+    let frames = Drive::new().ticks(0, 9 * S, |t| {
+        (!(7 * S..7500 * MS).contains(&t)).then_some(false)
+    });
+    h.play("can0", &frames).await;
+    let es = h.drain();
+    let at = |ms: u64| es.iter().find(|e| t_of(e) == ms * MS).map(state).unwrap();
+    assert_eq!(at(7000).0, EstimateState::Valid);
+    // 7.1 s: 110 ms since the last frame, more than 10 cycles of 10 ms.
+    assert_eq!(
+        at(7100),
+        (EstimateState::Degraded, Some(StateReason::SuspensionStale))
+    );
+    assert_eq!(
+        at(7500),
+        (EstimateState::Degraded, Some(StateReason::SuspensionStale))
+    );
+    // Frames are back from 7.5 s: recovered at the next update.
+    assert_ne!(at(7600).0, EstimateState::Degraded);
+    assert_eq!(at(8900).0, EstimateState::Valid);
+    h.stop().await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn frozen_alive_counter_marks_the_suspension_invalid_until_it_advances() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = MemoryBus::with_interfaces(&["can0"]);
+    let mut h = Harness::start(
+        dir.path(),
+        &config_text(dir.path(), &["can0"], "can0", &[]),
+        bus,
+    )
+    .await;
+    // The counter stands still for the 50 frames of 7.00 s .. 7.49 s.
+    let frames = Drive::new().ticks(0, 9 * S, |t| Some((7 * S..7500 * MS).contains(&t)));
+    h.play("can0", &frames).await;
+    let es = h.drain();
+    let at = |ms: u64| es.iter().find(|e| t_of(e) == ms * MS).map(state).unwrap();
+    assert_eq!(at(7000).0, EstimateState::Valid);
+    for ms in (7100..=7500).step_by(100) {
+        assert_eq!(
+            at(ms),
+            (
+                EstimateState::Degraded,
+                Some(StateReason::SuspensionInvalid)
+            ),
+            "at {ms} ms"
+        );
+    }
+    assert_ne!(at(7600).0, EstimateState::Degraded);
+    let (report, _) = h.stop().await;
+    assert_eq!(report.counters.counter_frozen, 50);
+    // The counter goes on from where it stood: no jump.
+    assert_eq!(report.counters.counter_jumps, 0);
+}
+
+#[tokio::test(start_paused = true)]
+async fn removed_interface_is_reopened_with_backoff() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = MemoryBus::with_interfaces(&["can0", "can1"]);
+    let mut h = Harness::start(
+        dir.path(),
+        &config_text(dir.path(), &["can0"], "can1", &[]),
+        bus,
+    )
+    .await;
+    let mut drive = Drive::new();
+    h.play("can0", &drive.steady(0, 6 * S)).await;
+    // Unplugged at 6.0 s, back at 7.0 s; frames from 7.6 s.
+    h.until(6 * S).await;
+    h.bus.remove_interface("can0");
+    h.until(7 * S).await;
+    h.bus.add_interface("can0");
+    h.play("can0", &drive.steady(7600 * MS, 9 * S)).await;
+    let opens: Vec<_> = h
+        .bus
+        .opens()
+        .into_iter()
+        .filter(|o| o.link == Link::Input(0))
+        .map(|o| ((o.at - h.clock.instant_of(T0)).as_millis() as u64, o.ok))
+        .collect();
+    // Backoff 100, 200, 400, 800 ms from the loss at 6.0 s.
+    assert_eq!(
+        opens,
+        [
+            (0, true),
+            (6100, false),
+            (6300, false),
+            (6700, false),
+            (7500, true)
+        ]
+    );
+    let es = h.drain();
+    let at = |ms: u64| es.iter().find(|e| t_of(e) == ms * MS).map(state).unwrap();
+    assert_eq!(at(6000).0, EstimateState::Valid);
+    assert_eq!(
+        at(7000),
+        (EstimateState::Degraded, Some(StateReason::SuspensionStale))
+    );
+    assert_eq!(
+        at(7500),
+        (EstimateState::Degraded, Some(StateReason::SuspensionStale))
+    );
+    assert_ne!(at(8900).0, EstimateState::Degraded);
+    let (report, _) = h.stop().await;
+    assert_eq!(report.health.link_lost, 1);
+    assert_eq!(report.health.open_failures, 3);
+    assert_eq!(report.health.reopened, 1);
+    // Broadcasts went on (on can1) while can0 was away: updates 0.1 .. 8.9 s.
+    assert_eq!(report.health.tx_sent, 89 * 5);
+}
+
+#[tokio::test(start_paused = true)]
+async fn interface_down_keeps_the_socket() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = MemoryBus::with_interfaces(&["can0", "can1"]);
+    let mut h = Harness::start(
+        dir.path(),
+        &config_text(dir.path(), &["can0"], "can1", &[]),
+        bus,
+    )
+    .await;
+    let mut drive = Drive::new();
+    h.play("can0", &drive.steady(0, 6 * S)).await;
+    h.until(6 * S).await;
+    h.bus.set_up("can0", false);
+    // Frames sent while it is down (6.0 .. 6.5 s) are lost.
+    h.play("can0", &drive.steady(6 * S, 6500 * MS)).await;
+    h.bus.set_up("can0", true);
+    h.play("can0", &drive.steady(6500 * MS, 8 * S)).await;
+    let es = h.drain();
+    let at = |ms: u64| es.iter().find(|e| t_of(e) == ms * MS).map(state).unwrap();
+    assert_eq!(at(6000).0, EstimateState::Valid);
+    assert_eq!(
+        at(6200),
+        (EstimateState::Degraded, Some(StateReason::SuspensionStale))
+    );
+    assert_ne!(at(6600).0, EstimateState::Degraded);
+    let inputs = h
+        .bus
+        .opens()
+        .iter()
+        .filter(|o| o.link == Link::Input(0))
+        .count();
+    assert_eq!(inputs, 1, "never reopened");
+    let (report, _) = h.stop().await;
+    assert_eq!(report.health.link_down, 1);
+    assert_eq!(report.health.link_lost, 0);
+    // 6 s and 1.5 s of 210 frames per second were read.
+    assert_eq!(report.counters.frames, 1260 + 315);
+}
+
+#[tokio::test(start_paused = true)]
+async fn enobufs_is_retried_then_dropped_without_holding_up_reception() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = MemoryBus::with_interfaces(&["can0", "can1"]);
+    let h = Harness::start(
+        dir.path(),
+        &config_text(dir.path(), &["can0"], "can1", &[]),
+        bus,
+    )
+    .await;
+    let mut drive = Drive::new();
+    h.play("can0", &drive.steady(0, 1000 * MS)).await;
+    // 9 updates (0.1 .. 0.9 s) sent cleanly.
+    assert_eq!(h.bus.sent().len(), 45);
+    // The update at 1.0 s: its first frame meets two full queues, then goes.
+    h.bus.fail_sends(2, libc::ENOBUFS);
+    h.play("can0", &drive.steady(1000 * MS, 1100 * MS)).await;
+    let sent = h.bus.sent();
+    assert_eq!(sent.len(), 50);
+    let t = |i: usize| (sent[i].at - h.clock.instant_of(T0)).as_millis();
+    assert_eq!((t(45), t(46), t(49)), (1010, 1010, 1010));
+    // The updates at 1.1 .. 1.5 s meet 100 full queues: each frame is tried
+    // four times, 5 ms apart, and dropped: 25 frames, all five updates.
+    h.bus.fail_sends(100, libc::ENOBUFS);
+    let frames = drive.steady(1100 * MS, 1600 * MS);
+    h.play("can0", &frames).await;
+    assert_eq!(h.bus.sent().len(), 50);
+    h.play("can0", &drive.steady(1600 * MS, 2 * S)).await;
+    // 1.6 .. 1.9 s sent again.
+    assert_eq!(h.bus.sent().len(), 70);
+    let (report, _) = h.stop().await;
+    assert_eq!(report.health.tx_retries, 2 + 75);
+    assert_eq!(report.health.tx_dropped, 25);
+    assert_eq!(report.health.tx_sent, 70);
+    assert_eq!(h_sends(&report), 70 + 2 + 100);
+    // Every input frame was read while the sends were being retried.
+    assert_eq!(report.counters.frames, 2 * 210);
+}
+
+fn h_sends(r: &Report) -> u64 {
+    r.health.tx_sent + r.health.tx_retries + r.health.tx_dropped
+}
+
+#[tokio::test(start_paused = true)]
+async fn last_good_estimate_is_persisted_and_restored() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = config_text(
+        dir.path(),
+        &["can0"],
+        "can0",
+        &[("persist_period_s = 60.0", "persist_period_s = 4.0")],
+    );
+    let hash = Config::from_toml_str(&config, "test")
+        .unwrap()
+        .vehicle_hash();
+    let bus = MemoryBus::with_interfaces(&["can0"]);
+    let h = Harness::start(dir.path(), &config, bus.clone()).await;
+    h.play("can0", &Drive::new().steady(0, 12 * S)).await;
+    let file = persist::path_in(dir.path());
+    // Due at 4 s (nothing VALID yet: not written) and 8 s (written).
+    let saved: StateFile = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert_eq!(saved.vehicle_hash, persist::tag(hash));
+    assert_eq!(saved.estimate.state, EstimateState::Valid);
+    assert!(!dir.path().join("estimate.json.tmp").exists());
+    let (report, _) = h.stop().await;
+    assert_eq!(report.health.persisted, 2, "at 8 s and at shutdown");
+    let last_good = report.last_good.unwrap();
+    let Restore::Found(on_disk) = persist::load(dir.path(), hash) else {
+        panic!("the state file matches");
+    };
+    assert_eq!(*on_disk, last_good);
+
+    // A new start restores it: CONVERGING from the saved numbers while the
+    // filters settle, instead of INIT from nothing.
+    let mut h = Harness::start(dir.path(), &config, bus).await;
+    h.play("can0", &Drive::new().steady(0, S)).await;
+    let es = h.drain();
+    assert_eq!(
+        state(&es[0]),
+        (EstimateState::Converging, Some(StateReason::Restored))
+    );
+    assert_eq!(es[0].vehicle_mass_kg, last_good.vehicle_mass_kg);
+    let (report, _) = h.stop().await;
+    assert_eq!(report.restored, Some(last_good));
+}
+
+#[tokio::test(start_paused = true)]
+async fn foreign_or_corrupt_state_files_are_ignored() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = config_text(dir.path(), &["can0"], "can0", &[]);
+    let hash = Config::from_toml_str(&config, "test")
+        .unwrap()
+        .vehicle_hash();
+    let bus = MemoryBus::with_interfaces(&["can0"]);
+    let file = persist::path_in(dir.path());
+
+    // Another vehicle's estimate.
+    let other = Config::from_toml_str(
+        &config.replace("mass_kg = 1680.0", "mass_kg = 1700.0"),
+        "other",
+    )
+    .unwrap();
+    let mut e = Drive::new().some_estimate();
+    e.vehicle_mass_kg = 2222.0;
+    persist::save(dir.path(), other.vehicle_hash(), "other", &e).unwrap();
+    assert!(matches!(
+        persist::load(dir.path(), hash),
+        Restore::Foreign { .. }
+    ));
+    let mut h = Harness::start(dir.path(), &config, bus.clone()).await;
+    h.play("can0", &Drive::new().steady(0, S)).await;
+    let es = h.drain();
+    assert_eq!(es[0].state, EstimateState::Init);
+    assert_ne!(es[0].vehicle_mass_kg, 2222.0);
+    let (report, _) = h.stop().await;
+    assert_eq!(report.restored, None);
+
+    // Garbage.
+    std::fs::write(&file, "{\"format\": 1, \"vehicle\": ").unwrap();
+    assert!(matches!(
+        persist::load(dir.path(), hash),
+        Restore::Corrupt(_)
+    ));
+    let h = Harness::start(dir.path(), &config, bus).await;
+    h.play("can0", &Drive::new().steady(0, S)).await;
+    let (report, _) = h.stop().await;
+    assert_eq!(report.restored, None);
+    assert_eq!(report.counters.frames, 210);
+}
+
+impl Drive {
+    /// A plausible estimate to write into state files.
+    fn some_estimate(&self) -> Estimate {
+        serde_json::from_value(serde_json::json!({
+            "state": "VALID", "vehicle_mass": 1800.0, "payload_mass": 120.0,
+            "cog_x": 1.3, "cog_y": 0.0, "cog_z": 0.55,
+            "inertia_xx": 700.0, "inertia_yy": 3200.0, "inertia_zz": 3400.0,
+            "seats": {"driver": 80.0, "front_passenger": 40.0, "rear_left": 0.0,
+                      "rear_center": 0.0, "rear_right": 0.0, "luggage": 0.0},
+            "sigma": {"vehicle_mass": 5.0, "payload_mass": 5.0, "cog_x": 0.01,
+                      "cog_y": 0.01, "cog_z": 0.02, "inertia_xx": 20.0,
+                      "inertia_yy": 50.0, "inertia_zz": 50.0,
+                      "seats": {"driver": 10.0, "front_passenger": 10.0, "rear_left": 1.0,
+                                "rear_center": 1.0, "rear_right": 1.0, "luggage": 1.0}}
+        }))
+        .unwrap()
+    }
+}
+
+#[tokio::test(start_paused = true)]
+async fn sighup_applies_a_good_file_and_keeps_the_running_one_for_a_bad_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = config_text(dir.path(), &["can0"], "can0", &[]);
+    let bus = MemoryBus::with_interfaces(&["can0"]);
+    let h = Harness::start(dir.path(), &config, bus).await;
+    let mut drive = Drive::new();
+    h.play("can0", &drive.steady(0, 6 * S)).await;
+
+    // A bad file: rejected, the running configuration goes on (10 Hz).
+    std::fs::write(
+        &h.config_path,
+        config.replace("wheelbase_m = 2.850", "wheelbase_m = -1"),
+    )
+    .unwrap();
+    h.control.send(Control::Reload).await.unwrap();
+    let before = h.bus.sent().len();
+    h.play("can0", &drive.steady(6 * S, 7 * S)).await;
+    assert_eq!(h.bus.sent().len() - before, 10 * 5);
+
+    // A good file with a 200 ms broadcast period: applied.
+    std::fs::write(
+        &h.config_path,
+        config.replace("update_period_s = 0.1", "update_period_s = 0.2"),
+    )
+    .unwrap();
+    h.control.send(Control::Reload).await.unwrap();
+    let before = h.bus.sent().len();
+    h.play("can0", &drive.steady(7 * S, 9 * S)).await;
+    let sent = h.bus.sent();
+    // A new grid from the first frame after the reload (7.00 s): 7.2 .. 8.8 s.
+    assert_eq!(sent.len() - before, 9 * 5);
+    let gap = sent[sent.len() - 1].at - sent[sent.len() - 6].at;
+    assert_eq!(gap, Duration::from_millis(200));
+    let (report, notices) = h.stop().await;
+    assert_eq!(report.health.reloads_rejected, 1);
+    assert_eq!(report.health.reloads, 1);
+    // Same vehicle: the new estimator starts from the last good estimate,
+    // CONVERGING from it while its filters settle (3 s from 7.0 s).
+    assert_eq!(
+        state(&report.last.unwrap()),
+        (EstimateState::Converging, Some(StateReason::Restored))
+    );
+    let reloads: Vec<_> = notices
+        .iter()
+        .filter(|n| matches!(n, Notice::Reloading | Notice::Ready))
+        .collect();
+    assert_eq!(
+        reloads,
+        [
+            &Notice::Ready,
+            &Notice::Reloading,
+            &Notice::Ready,
+            &Notice::Reloading,
+            &Notice::Ready
+        ]
+    );
+}
+
+#[tokio::test(start_paused = true)]
+async fn sigterm_persists_notifies_stopping_and_returns() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = config_text(dir.path(), &["can0"], "can0", &[]);
+    let bus = MemoryBus::with_interfaces(&["can0"]);
+    let h = Harness::start(dir.path(), &config, bus).await;
+    h.play("can0", &Drive::new().steady(0, 8 * S)).await;
+    let file = persist::path_in(dir.path());
+    assert!(!file.exists(), "persist period is 60 s");
+    let (report, notices) = h.stop().await;
+    assert!(file.exists());
+    assert_eq!(report.health.persisted, 1);
+    assert_eq!(notices.last(), Some(&Notice::Stopping));
+}
+
+#[tokio::test(start_paused = true)]
+async fn supervision_counts_error_frames_drops_and_bad_frames_without_panicking() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = MemoryBus::with_interfaces(&["can0"]);
+    let h = Harness::start(
+        dir.path(),
+        &config_text(dir.path(), &["can0"], "can0", &[]),
+        bus,
+    )
+    .await;
+    let mut drive = Drive::new();
+    h.play("can0", &drive.steady(0, S)).await;
+    let t = T0 + S;
+    let err = |class: u32, ctrl: u8| {
+        CanFrame::new(class, true, &[0, ctrl, 0, 0, 0, 0, 0, 0], FrameKind::Error).unwrap()
+    };
+    h.bus.push("can0", t, err(0x40, 0)); // bus-off
+    h.bus.push("can0", t, err(0x04, 0x20)); // TX error-passive
+    h.bus.push("can0", t, err(0x100, 0)); // restarted
+    // A short suspension frame, an unknown ID (filtered by the "kernel").
+    h.bus.push(
+        "can0",
+        t,
+        CanFrame::classic(0x200, false, &[1, 2, 3, 4]).unwrap(),
+    );
+    h.bus
+        .push("can0", t, CanFrame::classic(0x123, false, &[0; 8]).unwrap());
+    // The kernel reports 5, then 12 frames lost in total.
+    for dropped in [5, 12] {
+        h.bus.push_received(
+            "can0",
+            Received {
+                t_ns: Some(t),
+                frame: drive.imu(),
+                dropped: Some(dropped),
+            },
+        );
+    }
+    // Random junk on the input IDs: any length, any bytes, FD too.
+    let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x
+    };
+    for _ in 0..2000 {
+        let r = next();
+        let id = [0x200, 0x210, 0x300][(r % 3) as usize];
+        let len = [0, 1, 7, 8, 12, 64][((r >> 8) % 6) as usize];
+        let data: Vec<u8> = (0..len)
+            .map(|i| (r >> (i % 56)) as u8 ^ (i as u8))
+            .collect();
+        let kind = if len > 8 {
+            FrameKind::Fd {
+                brs: true,
+                esi: false,
+            }
+        } else {
+            FrameKind::Classic
+        };
+        h.bus
+            .push("can0", t, CanFrame::new(id, false, &data, kind).unwrap());
+    }
+    h.play("can0", &drive.steady(1000 * MS, 2 * S)).await;
+    let (report, _) = h.stop().await;
+    assert_eq!(report.health.bus_off, 1);
+    assert_eq!(report.health.error_passive, 1);
+    assert_eq!(report.health.restarted, 1);
+    assert_eq!(report.counters.error_frames, 3);
+    assert!(report.counters.wrong_length >= 1);
+    assert_eq!(report.counters.unknown_id, 0);
+    assert_eq!(report.health.kernel_drops, 12);
+    // Still broadcasting to the end (2 s: updates 0.1 .. 1.9 s).
+    assert_eq!(report.health.tx_sent, 19 * 5);
+}
+
+/// The candump log of `frames`, as `replay` reads it.
+fn candump(frames: &[(u64, CanFrame)]) -> Vec<u8> {
+    let mut out = Vec::new();
+    {
+        let mut w = LogWriter::new(&mut out);
+        let can0 = IfName::new("can0").unwrap();
+        for (t, f) in frames {
+            w.write_frame(*t, &can0, f).unwrap();
+        }
+        w.flush().unwrap();
+    }
+    out
+}
+
+#[tokio::test(start_paused = true)]
+async fn daemon_publishes_what_replay_does_for_the_same_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = config_text(dir.path(), &["can0"], "can0", &[]);
+    // 10 s with a gap in the suspension and a frozen counter, so that
+    // DEGRADED and the timer path are part of the comparison.
+    let frames = Drive::new().ticks(0, 10 * S, |t| {
+        if (4 * S..4300 * MS).contains(&t) {
+            None
+        } else {
+            Some((6 * S..6200 * MS).contains(&t))
+        }
+    });
+    let log = candump(&frames);
+
+    let config_path = dir.path().join("inertiad.toml");
+    std::fs::write(&config_path, &config).unwrap();
+    let (_, gateway) = daemon::load(&config_path).unwrap();
+    let mut replayed = Vec::new();
+    replay_into(gateway, &log[..], Path::new("drive.log"), |e| {
+        if let Event::Estimate(e) = e {
+            replayed.push(serde_json::to_string(&e).unwrap());
+        }
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(replayed.len(), 99, "updates at 0.1 .. 9.9 s");
+
+    let bus = MemoryBus::with_interfaces(&["can0"]);
+    let mut h = Harness::start(dir.path(), &config, bus).await;
+    h.play("can0", &frames).await;
+    let live: Vec<String> = h
+        .drain()
+        .iter()
+        .map(|e| serde_json::to_string(e).unwrap())
+        .collect();
+    h.stop().await;
+    assert_eq!(live.len(), replayed.len());
+    for (k, (a, b)) in live.iter().zip(&replayed).enumerate() {
+        assert_eq!(a, b, "estimate {k}");
+    }
+}
+
+/// The binary itself: without kernel CAN the sockets cannot open, which is a
+/// runtime condition (retried), so it runs until SIGTERM and exits 0; a bad
+/// configuration exits 78.
+#[test]
+fn binary_runs_without_can_and_stops_on_sigterm() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("inertiad.toml");
+    std::fs::write(
+        &config,
+        config_text(dir.path(), &["inertiad-test0"], "inertiad-test0", &[]),
+    )
+    .unwrap();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_inertiad"))
+        .args(["run", "--config"])
+        .arg(&config)
+        .env("INERTIAD_LOG", "info")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    // SAFETY: plain kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let out = child.wait_with_output().unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{log}");
+    assert!(log.contains("cannot open; retrying"), "{log}");
+    assert!(log.contains("stopping"), "{log}");
+
+    std::fs::write(&config, "[vehicle]\nname = 1\n").unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_inertiad"))
+        .args(["run", "--config"])
+        .arg(&config)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(78));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
