@@ -205,7 +205,11 @@ fn init_tracing() -> tracing::subscriber::DefaultGuard {
     match journald {
         Some(layer) => tracing::subscriber::set_default(registry.with(layer)),
         None => tracing::subscriber::set_default(
-            registry.with(tracing_subscriber::fmt::layer().with_writer(io::stderr)),
+            registry.with(
+                tracing_subscriber::fmt::layer()
+                    .with_ansi(io::IsTerminal::is_terminal(&io::stderr()))
+                    .with_writer(io::stderr),
+            ),
         ),
     }
 }
