@@ -403,10 +403,10 @@ fn check_fixtures(db: &Database, text: &str) -> Tally {
                         _ => fail(format!("{}: cantools {exp:?}, ours {ours:?}", sig.name())),
                     }
                     // The single-signal path must agree with the message path.
-                    if let Some(o) = ours
-                        && !same(sig.decode(&data).unwrap(), o)
-                    {
-                        fail(format!("{}: Signal::decode differs", sig.name()));
+                    if let Some(o) = ours {
+                        if !same(sig.decode(&data).unwrap(), o) {
+                            fail(format!("{}: Signal::decode differs", sig.name()));
+                        }
                     }
                 }
                 if kind == "D" {

@@ -864,15 +864,16 @@ impl Loader<'_> {
                 multiplexor = Some(i);
             }
         }
-        if multiplexor.is_none()
-            && let Some(i) = signals
+        if multiplexor.is_none() {
+            if let Some(i) = signals
                 .iter()
                 .position(|s| matches!(s.multiplex, Multiplex::Multiplexed(_)))
-        {
-            return Err(fail(
-                i,
-                "multiplexed signal in a message without multiplexor",
-            ));
+            {
+                return Err(fail(
+                    i,
+                    "multiplexed signal in a message without multiplexor",
+                ));
+            }
         }
         for ext in self
             .dbc
