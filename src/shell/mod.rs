@@ -11,6 +11,8 @@ mod decode;
 pub mod load;
 mod plot;
 pub mod replay;
+pub mod report;
+mod simulate;
 mod static_cmd;
 
 use std::process::ExitCode;
