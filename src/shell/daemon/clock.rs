@@ -123,21 +123,28 @@ mod tests {
 
     #[tokio::test(start_paused = true)]
     async fn steps_are_absorbed_and_time_never_goes_back() {
+        const T: u64 = 1_700_000_000_000_000_000;
+        const HOUR: u64 = 3_600_000_000_000;
         let mut tb = TimeBase::default();
         let m0 = Instant::now();
-        assert_eq!(tb.observe(1_000_000_000_000, m0), None);
-        assert_eq!(tb.map(1_000_000_000_000), 1_000_000_000_000);
+        assert_eq!(tb.observe(T, m0), None);
+        assert_eq!(tb.map(T), T);
         // Jitter of a late kernel stamp: clamped.
-        assert_eq!(tb.map(999_999_999_000), 1_000_000_000_000);
+        assert_eq!(tb.map(T - 1000), T);
         // The wall clock steps back 1 h while 10 ms pass.
         let m1 = m0 + Duration::from_millis(10);
-        let back = 1_000_000_000_000 + 10_000_000 - 3_600_000_000_000;
-        assert_eq!(tb.observe(back, m1), Some(-3_600_000_000_000));
-        assert_eq!(tb.map(back), 1_000_010_000_000);
-        assert_eq!(tb.map(back + 5), 1_000_010_000_005);
-        assert_eq!(tb.wall_of(1_000_010_000_005), back + 5);
+        let back = T + 10_000_000 - HOUR;
+        assert_eq!(tb.observe(back, m1), Some(-i128::from(HOUR)));
+        assert_eq!(tb.map(back), T + 10_000_000);
+        assert_eq!(tb.map(back + 5), T + 10_000_005);
+        assert_eq!(tb.wall_of(T + 10_000_005), back + 5);
         // Drift below the threshold is no step.
         let m2 = m1 + Duration::from_secs(10);
         assert_eq!(tb.observe(back + 10_000_500_000, m2), None);
+        // A step forward of 1 h is absorbed as well.
+        let m3 = m2 + Duration::from_secs(1);
+        let ahead = back + 11_000_500_000 + HOUR;
+        assert_eq!(tb.observe(ahead, m3), Some(i128::from(HOUR)));
+        assert_eq!(tb.map(ahead), T + 11_010_500_000);
     }
 }
