@@ -7,6 +7,7 @@
 
 mod atomic;
 mod cli;
+pub mod daemon;
 mod decode;
 pub mod load;
 mod plot;
