@@ -160,7 +160,7 @@ impl Drive {
                 out.push((T0 + t, self.suspension(disp, frozen)));
             }
             out.push((T0 + t + MS, self.imu()));
-            if t % (100 * MS) == 0 {
+            if t.is_multiple_of(100 * MS) {
                 out.push((T0 + t + 2 * MS, self.status()));
             }
             t += 10 * MS;
