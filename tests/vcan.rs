@@ -13,6 +13,10 @@
 //! named input files, named binaries put on the guest's `PATH` with their
 //! shared libraries, and named output files read back.
 
+use inertiad::codec::Database;
+use inertiad::estimator::estimate::{Estimate, EstimateState};
+use inertiad::shell::daemon::persist::StateFile;
+use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -62,7 +66,7 @@ impl VcanRun {
         self
     }
 
-    #[allow(dead_code)] // for later tests: --iface vcan1, --script-timeout 120, ...
+    /// A harness option (`--script-timeout 120`, `--iface vcan1`, ...).
     fn arg(mut self, arg: &str) -> Self {
         self.extra_args.push(arg.to_string());
         self
@@ -149,11 +153,13 @@ struct Frame {
     iface: String,
     id: u32,
     extended: bool,
+    /// A remote frame (`#R`); `data` is empty then.
+    remote: bool,
     data: Vec<u8>,
 }
 
-/// Parses `candump -l`/`-L` lines of classic data frames (all these tests
-/// send), dropping the capture markers.
+/// Parses `candump -l`/`-L` lines of classic frames (all these tests send),
+/// dropping the capture markers.
 fn parse_log(text: &str) -> Vec<Frame> {
     let mut frames = Vec::new();
     for (n, line) in text.lines().enumerate() {
@@ -174,9 +180,11 @@ fn parse_log(text: &str) -> Vec<Frame> {
         let t_us = sec.parse::<u64>().unwrap_or_else(|_| bad("timestamp")) * 1_000_000
             + usec.parse::<u64>().unwrap_or_else(|_| bad("timestamp"));
         let (id, data) = frame.split_once('#').unwrap_or_else(|| bad("no #"));
-        if data.starts_with('#') || data.starts_with(['R', 'r']) {
-            bad("only classic data frames expected");
+        if data.starts_with('#') {
+            bad("only classic frames expected");
         }
+        let remote = data.starts_with(['R', 'r']);
+        let data = if remote { "" } else { data };
         let extended = match id.len() {
             3 => false,
             8 => true,
@@ -198,6 +206,7 @@ fn parse_log(text: &str) -> Vec<Frame> {
             iface: iface.to_string(),
             id,
             extended,
+            remote,
             data,
         });
     }
@@ -336,5 +345,1154 @@ fn the_daemon_binary_and_its_libraries_run_in_the_guest() {
         "0",
         "script log:\n{}",
         result.script_log()
+    );
+}
+
+// ---------------------------------------------------------------------------
+// The daemon on vcan: `inertiad run` with real sockets, fed by canplayer,
+// captured by candump, judged here against `inertiad replay` of the same log.
+
+/// The bundled drive (scenario D, 200 s, 100/100/10 Hz on `can0`).
+const D_DRIVE: &str = "tests/data/drives/d_three_adults_210kg.log";
+/// `SUSP_Displacement`, `IMU_Accel`, `VEH_Status` in `dbc/reference_vehicle.dbc`.
+const SUSP_ID: u32 = 0x200;
+const IMU_ID: u32 = 0x210;
+const VEH_ID: u32 = 0x300;
+const INPUT_IDS: [u32; 3] = [SUSP_ID, IMU_ID, VEH_ID];
+/// `VIPE_Mass` .. `VIPE_Uncertainty` in `dbc/inertiad.dbc`, in sending order.
+const VIPE_IDS: [u32; 5] = [0x6A0, 0x6A1, 0x6A2, 0x6A3, 0x6A4];
+/// Event markers of `vcan_event` in `tests/vm/guest-lib.sh`.
+const EVENT_ID: u32 = 0x1FFF_FFFE;
+/// `estimator.update_period_s` of the reference configuration.
+const PERIOD_US: u64 = 100_000;
+/// `estimator.state.hold_time_s`.
+const HOLD_S: f64 = 2.0;
+
+/// A live estimate against replay's at the same update: the outputs' DBC
+/// resolution (0.1 kg, 1 mm, 1 kg·m²) plus what a few milliseconds of
+/// canplayer jitter move across an update boundary.
+const TOL_MASS_KG: f64 = 2.0;
+const TOL_COG_M: f64 = 0.002;
+const TOL_INERTIA_KGM2: f64 = 3.0;
+/// An update goes out when a frame stamped at or after its instant arrives,
+/// or 20 ms after it on a silent bus; more than this late is a failure.
+const MAX_LATE_US: u64 = 60_000;
+
+fn tmp_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("vcan-inputs")
+        .join(name);
+    fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// `config/inertiad.toml` for the guest: input and output on vcan0, the
+/// DBCs beside it, the state in `state/` of the script's working directory.
+fn guest_config(dir: &Path) -> PathBuf {
+    let mut text = fs::read_to_string(repo().join("config/inertiad.toml")).unwrap();
+    for (from, to) in [
+        (
+            "input_dbc = \"../dbc/reference_vehicle.dbc\"",
+            "input_dbc = \"reference_vehicle.dbc\"",
+        ),
+        (
+            "output_dbc = \"../dbc/inertiad.dbc\"",
+            "output_dbc = \"inertiad.dbc\"",
+        ),
+        (
+            "input_interfaces = [\"can0\"]",
+            "input_interfaces = [\"vcan0\"]",
+        ),
+        (
+            "output_interface = \"can0\"",
+            "output_interface = \"vcan0\"",
+        ),
+        (
+            "state_directory = \"/var/lib/inertiad\"",
+            "state_directory = \"state\"",
+        ),
+    ] {
+        assert!(text.contains(from), "config/inertiad.toml has no `{from}`");
+        text = text.replace(from, to);
+    }
+    let path = dir.join("inertiad.toml");
+    fs::write(&path, text).unwrap();
+    path
+}
+
+/// A harness run of the daemon: the binary, the guest configuration and
+/// the two DBCs, inputs from `dir`.
+fn daemon_run(name: &str, script: &str, dir: &Path) -> VcanRun {
+    VcanRun::new(name, script)
+        .bin("inertiad", Path::new(env!("CARGO_BIN_EXE_inertiad")))
+        .input("inertiad.toml", &guest_config(dir))
+        .input(
+            "reference_vehicle.dbc",
+            &repo().join("dbc/reference_vehicle.dbc"),
+        )
+        .input("inertiad.dbc", &repo().join("dbc/inertiad.dbc"))
+}
+
+/// The bundled drive's lines with their time from its start, s.
+fn d_drive() -> &'static [(f64, u32, String)] {
+    static LINES: std::sync::OnceLock<Vec<(f64, u32, String)>> = std::sync::OnceLock::new();
+    LINES.get_or_init(|| {
+        let text = fs::read_to_string(repo().join(D_DRIVE)).unwrap();
+        let frames = parse_log(&text);
+        let t0 = frames[0].t_us;
+        frames
+            .iter()
+            .zip(text.lines())
+            .map(|(f, line)| ((f.t_us - t0) as f64 * 1e-6, f.id, format!("{line}\n")))
+            .collect()
+    })
+}
+
+/// `[from_s, to_s)` of the bundled drive, less the frames `drop(t, id)`
+/// names, written to `path`; returns its frames.
+fn write_drive(path: &Path, from_s: f64, to_s: f64, drop: impl Fn(f64, u32) -> bool) -> Vec<Frame> {
+    let text: String = d_drive()
+        .iter()
+        .filter(|(t, id, _)| (from_s..to_s).contains(t) && !drop(*t, *id))
+        .map(|(_, _, line)| line.as_str())
+        .collect();
+    fs::write(path, &text).unwrap();
+    parse_log(&text)
+}
+
+/// `inertiad replay --json` of a log with the reference configuration.
+fn replay(log: &Path) -> Vec<Estimate> {
+    let out = Command::new(env!("CARGO_BIN_EXE_inertiad"))
+        .arg("replay")
+        .arg("--config")
+        .arg(repo().join("config/inertiad.toml"))
+        .args(["--json", "-q"])
+        .arg(log)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "inertiad replay {}: {}",
+        log.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("replay JSON {l:?}: {e}")))
+        .collect()
+}
+
+/// Replay's estimates by update number: estimate `k` is due `k` periods
+/// after the log's first frame (`t0_s`).
+fn by_update(estimates: &[Estimate], t0_s: f64) -> HashMap<u64, Estimate> {
+    estimates
+        .iter()
+        .map(|e| {
+            let k = ((e.t_s.unwrap() - t0_s) / (PERIOD_US as f64 * 1e-6)).round() as u64;
+            (k, *e)
+        })
+        .collect()
+}
+
+/// One update as the bus saw it: the five `VIPE_*` frames, decoded with
+/// `dbc/inertiad.dbc`.
+#[derive(Debug, Clone, Copy)]
+struct Broadcast {
+    /// Capture stamp of its `VIPE_Mass` frame, µs.
+    t_us: u64,
+    state: EstimateState,
+    alive: u8,
+    mass: f64,
+    payload: f64,
+    cog: [f64; 3],
+    inertia: [f64; 3],
+}
+
+impl Broadcast {
+    /// Worst deviations from an estimate: (kg, m, kg·m²).
+    fn deviation(&self, e: &Estimate) -> (f64, f64, f64) {
+        let cog = [e.cog_x_m, e.cog_y_m, e.cog_z_m];
+        let inertia = [e.inertia_xx_kgm2, e.inertia_yy_kgm2, e.inertia_zz_kgm2];
+        let worst =
+            |a: &[f64; 3], b: &[f64; 3]| (0..3).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max);
+        (
+            (self.mass - e.vehicle_mass_kg).abs(),
+            worst(&self.cog, &cog),
+            worst(&self.inertia, &inertia),
+        )
+    }
+
+    fn within_tolerance(&self, e: &Estimate) -> bool {
+        let (m, c, i) = self.deviation(e);
+        m <= TOL_MASS_KG && c <= TOL_COG_M && i <= TOL_INERTIA_KGM2
+    }
+}
+
+fn output_db() -> Database {
+    let text = fs::read_to_string(repo().join("dbc/inertiad.dbc")).unwrap();
+    Database::from_dbc_str(&text, "inertiad.dbc").unwrap()
+}
+
+fn input_db() -> Database {
+    let text = fs::read_to_string(repo().join("dbc/reference_vehicle.dbc")).unwrap();
+    Database::from_dbc_str(&text, "reference_vehicle.dbc").unwrap()
+}
+
+/// The daemon's broadcasts in a capture: every `VIPE_Mass` frame must be
+/// followed by the other four, in DBC order, within 40 ms (they are sent in
+/// one go; a loaded single-CPU guest may preempt the daemon in between).
+fn broadcasts(frames: &[Frame]) -> Vec<Broadcast> {
+    let db = output_db();
+    let vipe: Vec<&Frame> = frames
+        .iter()
+        .filter(|f| !f.extended && VIPE_IDS.contains(&f.id))
+        .collect();
+    assert!(
+        vipe.len().is_multiple_of(5),
+        "{} VIPE frames: not whole updates of 5",
+        vipe.len()
+    );
+    let mut out = Vec::new();
+    for group in vipe.chunks(5) {
+        let ids: Vec<u32> = group.iter().map(|f| f.id).collect();
+        assert_eq!(ids, VIPE_IDS, "an update's frames at {} µs", group[0].t_us);
+        let span = group[4].t_us - group[0].t_us;
+        assert!(
+            span <= 40_000,
+            "the frames of the update at {} µs span {span} µs",
+            group[0].t_us
+        );
+        let mut values = HashMap::new();
+        for f in group {
+            let m = db.message(f.id, false).unwrap();
+            for (name, v) in m.decode(&f.data).unwrap() {
+                values.insert(name.to_string(), v);
+            }
+        }
+        let v = |name: &str| values[name];
+        out.push(Broadcast {
+            t_us: group[0].t_us,
+            state: EstimateState::from_code(v("EstimateState") as u8)
+                .unwrap_or_else(|| panic!("EstimateState {}", v("EstimateState"))),
+            alive: v("AliveCounter") as u8,
+            mass: v("VehicleMass"),
+            payload: v("PayloadMass"),
+            cog: [v("CogX"), v("CogY"), v("CogZ")],
+            inertia: [v("InertiaXX"), v("InertiaYY"), v("InertiaZZ")],
+        });
+    }
+    out
+}
+
+/// Input frames (the daemon's IDs, standard data frames) of a capture.
+fn input_frames(frames: &[Frame]) -> Vec<&Frame> {
+    frames
+        .iter()
+        .filter(|f| !f.extended && !f.remote && INPUT_IDS.contains(&f.id))
+        .collect()
+}
+
+/// `(name, stamp µs)` of the event markers in a capture.
+fn events(frames: &[Frame]) -> Vec<(String, u64)> {
+    frames
+        .iter()
+        .filter(|f| f.extended && f.id == EVENT_ID)
+        .map(|f| (String::from_utf8_lossy(&f.data).into_owned(), f.t_us))
+        .collect()
+}
+
+fn event(events: &[(String, u64)], name: &str) -> u64 {
+    events
+        .iter()
+        .find(|(n, _)| n == name)
+        .unwrap_or_else(|| panic!("no event {name} in the capture: {events:?}"))
+        .1
+}
+
+/// The update number of a broadcast and how late it went out: updates are
+/// due every period from the daemon's first frame (`epoch_us`, its kernel
+/// stamp, the same in the capture), and go out at or a little after their
+/// instant.
+fn grid(b: &Broadcast, epoch_us: u64) -> (u64, u64) {
+    let since = b
+        .t_us
+        .checked_sub(epoch_us)
+        .expect("a broadcast before the first frame");
+    (since / PERIOD_US, since % PERIOD_US)
+}
+
+/// Checks that the broadcasts are one per update, on the grid, none missed
+/// (from update `first` on); returns their update numbers and the worst and
+/// median lateness, µs.
+fn check_grid(bs: &[Broadcast], epoch_us: u64) -> (Vec<u64>, u64, u64) {
+    let mut ks = Vec::new();
+    let mut late = Vec::new();
+    for b in bs {
+        let (k, l) = grid(b, epoch_us);
+        assert!(
+            l <= MAX_LATE_US,
+            "update {k} went out {} ms after its instant",
+            l / 1000
+        );
+        if let Some(&prev) = ks.last() {
+            assert_eq!(k, prev + 1, "updates {prev} and {k} are not consecutive");
+        }
+        ks.push(k);
+        late.push(l);
+    }
+    late.sort_unstable();
+    (ks, *late.last().unwrap(), late[late.len() / 2])
+}
+
+/// The last `statistics` event of a daemon log, `key=value` fields.
+fn statistics(log: &str) -> HashMap<String, String> {
+    let line = log
+        .lines()
+        .rev()
+        .find(|l| l.contains(" statistics "))
+        .unwrap_or_else(|| panic!("no statistics event in the daemon's log:\n{log}"));
+    line.split(" statistics ")
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .filter_map(|kv| kv.split_once('='))
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
+}
+
+fn stat(stats: &HashMap<String, String>, key: &str) -> u64 {
+    stats
+        .get(key)
+        .unwrap_or_else(|| panic!("no {key} in the statistics: {stats:?}"))
+        .parse()
+        .unwrap()
+}
+
+/// `key=value` lines (the guest scripts' measurements).
+fn key_values(text: &str) -> HashMap<String, f64> {
+    text.lines()
+        .filter_map(|l| l.split_once('='))
+        .map(|(k, v)| {
+            let v = v
+                .trim()
+                .parse()
+                .unwrap_or_else(|_| panic!("{k}={v}: not a number"));
+            (k.to_string(), v)
+        })
+        .collect()
+}
+
+/// The UTC stamp that starts a daemon log line (`2026-12-13T17:15:15.018711Z`),
+/// µs since the epoch: the same clock as the capture's.
+fn log_stamp_us(line: &str) -> Option<u64> {
+    let s = line.get(..27)?;
+    let num = |a: usize, b: usize| s.get(a..b)?.parse::<i64>().ok();
+    let (y, m, d) = (num(0, 4)?, num(5, 7)?, num(8, 10)?);
+    let (hh, mm, ss, us) = (num(11, 13)?, num(14, 16)?, num(17, 19)?, num(20, 26)?);
+    // Days from the civil date (H. Hinnant's algorithm).
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let doy = (153 * ((m + 9) % 12) + 2) / 5 + d - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    let days = era * 146_097 + doe - 719_468;
+    let secs = days * 86_400 + hh * 3600 + mm * 60 + ss;
+    u64::try_from(secs * 1_000_000 + us).ok()
+}
+
+/// Stamps (µs) of the daemon log lines that contain all of `words`.
+fn log_times(log: &str, words: &[&str]) -> Vec<u64> {
+    log.lines()
+        .filter(|l| words.iter().all(|w| l.contains(w)))
+        .filter_map(log_stamp_us)
+        .collect()
+}
+
+fn secs(us: u64) -> f64 {
+    us as f64 * 1e-6
+}
+
+fn signed_secs(a: u64, b: u64) -> f64 {
+    (a as f64 - b as f64) * 1e-6
+}
+
+/// Broadcasts from `from_us` (inclusive) to `to_us` (exclusive).
+fn between(bs: &[Broadcast], from_us: u64, to_us: u64) -> Vec<Broadcast> {
+    bs.iter()
+        .filter(|b| b.t_us >= from_us && b.t_us < to_us)
+        .copied()
+        .collect()
+}
+
+/// Live states against replay's, update by update: equal, except where
+/// replay's state changes at the update before or after (canplayer's few
+/// milliseconds of jitter move frames across an update's instant). Returns
+/// how many updates were compared, and the worst deviations of the VALID
+/// ones (kg, m, kg·m²), which must be within tolerance.
+fn compare_with_replay(
+    what: &str,
+    bs: &[Broadcast],
+    epoch_us: u64,
+    reference: &HashMap<u64, Estimate>,
+    from_k: u64,
+) -> (usize, (f64, f64, f64)) {
+    let mut compared = 0;
+    let mut worst = (0.0f64, 0.0f64, 0.0f64);
+    for b in bs {
+        let (k, _) = grid(b, epoch_us);
+        let Some(r) = reference.get(&k).filter(|_| k >= from_k) else {
+            continue;
+        };
+        compared += 1;
+        if b.state != r.state {
+            let near = [k.wrapping_sub(1), k + 1]
+                .iter()
+                .any(|j| reference.get(j).is_some_and(|e| e.state == b.state));
+            assert!(
+                near,
+                "{what}: update {k} ({:.1} s) is {} live, {} in replay",
+                k as f64 * 0.1,
+                b.state,
+                r.state
+            );
+            continue;
+        }
+        if r.state == EstimateState::Valid {
+            let (m, c, i) = b.deviation(r);
+            worst = (worst.0.max(m), worst.1.max(c), worst.2.max(i));
+            assert!(
+                b.within_tolerance(r),
+                "{what}: update {k} ({:.1} s): live mass {:.1} kg, COG {:?} m, inertia {:?} kg·m²; \
+                 replay {:.2} kg, [{:.4}, {:.4}, {:.4}] m, [{:.1}, {:.1}, {:.1}] kg·m² \
+                 (tolerance {TOL_MASS_KG} kg, {TOL_COG_M} m, {TOL_INERTIA_KGM2} kg·m²)",
+                k as f64 * 0.1,
+                b.mass,
+                b.cog,
+                b.inertia,
+                r.vehicle_mass_kg,
+                r.cog_x_m,
+                r.cog_y_m,
+                r.cog_z_m,
+                r.inertia_xx_kgm2,
+                r.inertia_yy_kgm2,
+                r.inertia_zz_kgm2
+            );
+        }
+    }
+    (compared, worst)
+}
+
+/// Tests 1, 4 and 5 of issue 5 in one boot: canplayer replays scenario D
+/// onto vcan0 in real time while `inertiad run` reads and sends on vcan0;
+/// SIGTERM; a restart on the same state directory, with gaps in the drive.
+#[test]
+fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
+    let dir = tmp_dir("daemon-replay");
+    // Run 1: the first 30 s of the drive, clean.
+    let drive_a = dir.join("drive-a.log");
+    let sent_a = write_drive(&drive_a, 0.0, 30.0, |_, _| false);
+    // Run 2: 30 .. 53 s; no suspension frames 37 .. 38 s, none at all
+    // 45 .. 46 s (the sensors' ECU silent, as if canplayer stopped).
+    let drive_b = dir.join("drive-b.log");
+    let sent_b = write_drive(&drive_b, 30.0, 53.0, |t, id| {
+        ((37.0..38.0).contains(&t) && id == SUSP_ID) || (45.0..46.0).contains(&t)
+    });
+    let result = daemon_run("daemon-replay", "daemon-replay.sh", &dir)
+        .input("drive-a.log", &drive_a)
+        .input("drive-b.log", &drive_b)
+        .arg("--script-timeout")
+        .arg("150")
+        .run();
+
+    // ---- Run 1 (test 1): the same estimates as replay, on the 100 ms grid.
+    let log1 = result.file("daemon1.log");
+    assert_eq!(
+        result.file("status1").trim(),
+        "0",
+        "run 1 exit status; log:\n{log1}"
+    );
+    let cap1 = parse_log(&result.file("capture1.log"));
+    let got = input_frames(&cap1);
+    assert_eq!(got.len(), sent_a.len(), "canplayer's frames on the bus");
+    assert!(
+        got.iter()
+            .zip(&sent_a)
+            .all(|(g, s)| (g.id, &g.data) == (s.id, &s.data)),
+        "the captured input frames differ from the drive"
+    );
+    let epoch = got[0].t_us;
+    let last_input = got.last().unwrap().t_us;
+    let bs1 = broadcasts(&cap1);
+    let (ks, worst_late, median_late) = check_grid(&bs1, epoch);
+    assert_eq!(
+        ks[0], 1,
+        "the first update is one period after the first frame"
+    );
+    for w in bs1.windows(2) {
+        assert_eq!(w[1].alive, (w[0].alive + 1) % 16, "VIPE_Mass alive counter");
+    }
+    // Every update while the frames came, then the silent bus's DEGRADED ones.
+    let due = (last_input - epoch) / PERIOD_US;
+    assert!(
+        *ks.last().unwrap() > due,
+        "broadcasts stopped at update {}, the drive lasts {due}",
+        ks.last().unwrap()
+    );
+    for b in bs1.iter().filter(|b| grid(b, epoch).0 > due + 1) {
+        assert_eq!(b.state, EstimateState::Degraded, "after the drive's end");
+    }
+    let reference = by_update(&replay(&drive_a), secs(sent_a[0].t_us));
+    let (compared, worst) = compare_with_replay("run 1", &bs1, epoch, &reference, 1);
+    assert!(compared >= 295, "only {compared} updates compared");
+    // VALID from 5 s on (replay's convergence), and the final estimate.
+    let valid_from = (1..)
+        .find(|k| {
+            reference
+                .get(k)
+                .is_some_and(|e| e.state == EstimateState::Valid)
+        })
+        .unwrap();
+    for b in &bs1 {
+        let (k, _) = grid(b, epoch);
+        if (valid_from..=due).contains(&k) {
+            assert_eq!(
+                b.state,
+                EstimateState::Valid,
+                "update {k} after convergence"
+            );
+        }
+    }
+    let final_live = bs1.iter().rfind(|b| grid(b, epoch).0 == due).unwrap();
+    let final_ref = &reference[&due];
+    assert!(
+        final_live.within_tolerance(final_ref),
+        "final estimate: {final_live:?} vs {final_ref:?}"
+    );
+    let stats1 = statistics(&log1);
+    assert_eq!(stat(&stats1, "frames"), sent_a.len() as u64, "frames read");
+    assert_eq!(
+        stat(&stats1, "decoded"),
+        sent_a.len() as u64,
+        "frames decoded"
+    );
+    assert_eq!(
+        stat(&stats1, "unknown_id"),
+        0,
+        "its own broadcasts were read"
+    );
+    for key in [
+        "wrong_length",
+        "remote",
+        "decode_errors",
+        "counter_frozen",
+        "kernel_drops",
+        "tx_dropped",
+    ] {
+        assert_eq!(stat(&stats1, key), 0, "{key}");
+    }
+    assert_eq!(
+        stat(&stats1, "tx_sent"),
+        5 * bs1.len() as u64,
+        "frames sent = captured"
+    );
+    let vehicle = |e: &Estimate| e.vehicle_mass_kg;
+    let intervals: Vec<f64> = bs1
+        .windows(2)
+        .map(|w| secs(w[1].t_us - w[0].t_us))
+        .collect();
+    let (imin, imax) = intervals
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    println!(
+        "run 1: {} updates x 5 frames, interval {imin:.3}..{imax:.3} s, late median {:.1} ms, worst {:.1} ms; \
+         {compared} compared with replay, worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²; VALID from {:.1} s; \
+         final {:.1} kg (replay {:.2} kg)",
+        bs1.len(),
+        median_late as f64 / 1e3,
+        worst_late as f64 / 1e3,
+        worst.0,
+        worst.1 * 1e3,
+        worst.2,
+        valid_from as f64 * 0.1,
+        final_live.mass,
+        vehicle(final_ref),
+    );
+
+    // ---- SIGTERM (test 5): exit 0, the last VALID estimate persisted.
+    let saved: StateFile = serde_json::from_str(&result.file("estimate1.json")).unwrap();
+    assert_eq!(saved.estimate.state, EstimateState::Valid);
+    let last_valid = bs1
+        .iter()
+        .rfind(|b| b.state == EstimateState::Valid)
+        .unwrap();
+    assert!(
+        (last_valid.mass - saved.estimate.vehicle_mass_kg).abs() <= 0.05 + 1e-9,
+        "persisted {} kg, last VALID broadcast {} kg",
+        saved.estimate.vehicle_mass_kg,
+        last_valid.mass
+    );
+
+    // ---- Run 2: restored at start (test 5), gaps (test 4).
+    let log2 = result.file("daemon2.log");
+    assert_eq!(
+        result.file("status2").trim(),
+        "0",
+        "run 2 exit status; log:\n{log2}"
+    );
+    assert!(
+        log2.contains("restored the last good estimate"),
+        "run 2 log:\n{log2}"
+    );
+    let cap2 = parse_log(&result.file("capture2.log"));
+    let got2 = input_frames(&cap2);
+    assert_eq!(
+        got2.len(),
+        sent_b.len(),
+        "canplayer's frames on the bus (run 2)"
+    );
+    let epoch2 = got2[0].t_us;
+    let bs2 = broadcasts(&cap2);
+    check_grid(&bs2, epoch2);
+    let restored = saved.estimate.vehicle_mass_kg;
+    let settle_end = epoch2 + 3_000_000;
+    let early = between(&bs2, 0, settle_end);
+    assert!(
+        early.len() >= 25,
+        "{} broadcasts in the first 3 s",
+        early.len()
+    );
+    for b in &early {
+        assert_eq!(
+            b.state,
+            EstimateState::Converging,
+            "while settling after the restart"
+        );
+        assert!(
+            (b.mass - restored).abs() <= 0.05 + 1e-9,
+            "a broadcast while settling carries {} kg, the restored estimate {restored} kg",
+            b.mass
+        );
+        assert!(
+            (b.payload - saved.estimate.payload_mass_kg).abs() <= 0.05 + 1e-9,
+            "restored payload"
+        );
+    }
+    println!(
+        "restart: first broadcast {} {:.1} kg (persisted {restored:.3} kg), {} CONVERGING broadcasts with it",
+        bs2[0].state,
+        bs2[0].mass,
+        early.len()
+    );
+
+    // The two gaps: where the suspension frames stop for more than 0.5 s.
+    let susp: Vec<u64> = got2
+        .iter()
+        .filter(|f| f.id == SUSP_ID)
+        .map(|f| f.t_us)
+        .collect();
+    let gaps: Vec<(u64, u64)> = susp
+        .windows(2)
+        .filter(|w| w[1] - w[0] > 500_000)
+        .map(|w| (w[0], w[1]))
+        .collect();
+    assert_eq!(gaps.len(), 2, "suspension gaps in the capture: {gaps:?}");
+    for (n, &(last, resumed)) in gaps.iter().enumerate() {
+        let name = ["suspension frames stop", "all sensor frames stop"][n];
+        let before = between(&bs2, epoch2, last);
+        assert_eq!(
+            before.last().unwrap().state,
+            EstimateState::Valid,
+            "{name}: VALID before the gap"
+        );
+        let degraded = bs2
+            .iter()
+            .find(|b| b.t_us > last && b.state == EstimateState::Degraded)
+            .unwrap_or_else(|| panic!("{name}: never DEGRADED"));
+        let latency = secs(degraded.t_us - last);
+        // 10 cycle times (0.1 s), plus up to one update period until the
+        // next broadcast shows it, plus the 20 ms grace of a silent bus.
+        assert!(
+            latency <= 0.22,
+            "{name}: DEGRADED {latency:.3} s after the last frame"
+        );
+        for b in between(&bs2, degraded.t_us, resumed) {
+            assert_eq!(
+                b.state,
+                EstimateState::Degraded,
+                "{name}: while the frames are missing"
+            );
+        }
+        let during = between(&bs2, degraded.t_us, resumed).len();
+        let valid_again = bs2
+            .iter()
+            .find(|b| b.t_us > resumed && b.state == EstimateState::Valid)
+            .unwrap_or_else(|| panic!("{name}: never VALID again"));
+        let recovery = secs(valid_again.t_us - resumed);
+        // The estimator's hold time, plus the transient the gap leaves in
+        // the filters (replay of the same log shows the same, about 5 s).
+        assert!(
+            recovery <= 3.0 * HOLD_S + 0.5,
+            "{name}: VALID again {recovery:.2} s after the frames resumed"
+        );
+        let first_after = bs2.iter().find(|b| b.t_us > resumed).unwrap();
+        println!(
+            "{name} ({:.2} s): DEGRADED {:.3} s after the last frame, {during} DEGRADED broadcasts in the gap, \
+             first after it {} {:.1} kg, VALID again {recovery:.2} s after the frames resumed",
+            secs(resumed - last),
+            latency,
+            first_after.state,
+            first_after.mass
+        );
+    }
+    let reference2 = by_update(&replay(&drive_b), secs(sent_b[0].t_us));
+    let (compared2, worst2) = compare_with_replay("run 2", &bs2, epoch2, &reference2, 60);
+    println!(
+        "run 2 after the restored start: {compared2} updates compared with replay of the same log, \
+         worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²",
+        worst2.0,
+        worst2.1 * 1e3,
+        worst2.2
+    );
+    let saved2: StateFile = serde_json::from_str(&result.file("estimate2.json")).unwrap();
+    assert_eq!(saved2.estimate.state, EstimateState::Valid);
+    let cpu = key_values(&result.file("cpu1.txt"));
+    println!(
+        "daemon in the VM over run 1 (TCG): {:.2} % of the CPU ({} ticks in {:.1} s), VmRSS {} kB, VmHWM {} kB",
+        cpu["daemon_ticks"] / cpu["seconds"],
+        cpu["daemon_ticks"],
+        cpu["seconds"],
+        cpu["rss_kb"],
+        cpu["hwm_kb"]
+    );
+}
+
+/// A small deterministic generator (xorshift64*) for made-up traffic.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n
+    }
+}
+
+fn log_line(t_us: u64, frame: &str) -> String {
+    let t = 1_700_000_000_000_000 + t_us;
+    format!("({}.{:06}) can0 {frame}\n", t / 1_000_000, t % 1_000_000)
+}
+
+/// `rate` frames a second for `seconds` on standard IDs that are neither
+/// the daemon's inputs nor its broadcasts (random length and data), with
+/// every 50th a remote frame on one of the input IDs; as a candump log.
+/// Returns the number of remote frames.
+fn write_unknown_traffic(path: &Path, seconds: f64, rate: f64, seed: u64) -> usize {
+    let mut rng = Rng(seed);
+    let mut text = String::new();
+    let mut remote = 0;
+    let n = (seconds * rate) as u64;
+    for i in 0..n {
+        let t_us = (i as f64 * 1e6 / rate) as u64;
+        if i % 50 == 49 {
+            let id = INPUT_IDS[rng.below(3) as usize];
+            text.push_str(&log_line(t_us, &format!("{id:03X}#R")));
+            remote += 1;
+            continue;
+        }
+        let id = loop {
+            let id = rng.below(0x800) as u32;
+            if !INPUT_IDS.contains(&id) && !VIPE_IDS.contains(&id) {
+                break id;
+            }
+        };
+        let len = rng.below(9) as usize;
+        let data: String = (0..len)
+            .map(|_| format!("{:02X}", rng.below(256)))
+            .collect();
+        text.push_str(&log_line(t_us, &format!("{id:03X}#{data}")));
+    }
+    fs::write(path, text).unwrap();
+    remote
+}
+
+/// What the gateway's alive-counter check counts over these frames, in
+/// order: (frozen, jumps). Frames too short for their message are counted
+/// as wrong lengths before the check, and skipped here.
+fn alive_counts(frames: &[&Frame]) -> (u64, u64) {
+    let db = input_db();
+    let (mut frozen, mut jumps) = (0, 0);
+    for (id, signal) in [(SUSP_ID, "SuspAliveCounter"), (IMU_ID, "ImuAliveCounter")] {
+        let m = db.message(id, false).unwrap();
+        let mut last: Option<u64> = None;
+        for f in frames.iter().filter(|f| f.id == id) {
+            let Ok(values) = m.decode(&f.data) else {
+                continue;
+            };
+            let v = values.iter().find(|(n, _)| *n == signal).unwrap().1 as u64;
+            match last {
+                Some(l) if l == v => frozen += 1,
+                Some(l) if v != (l + 1) % 16 => jumps += 1,
+                _ => {}
+            }
+            last = Some(v);
+        }
+    }
+    (frozen, jumps)
+}
+
+/// Test 2 of issue 5: the drive replayed while cangen floods vcan0 with
+/// random extended frames and canplayer with random standard frames on other
+/// IDs (and remote frames on the input IDs) for the whole drive, and, for
+/// 5 s, random payloads on the suspension and IMU IDs.
+///
+/// What is asserted, and why:
+/// - no crash (exit 0 at SIGTERM), broadcasts on the 100 ms grid throughout;
+/// - the kernel filters keep the unknown and remote frames out (`unknown_id`
+///   and `remote` stay 0), and every frame on the input IDs is counted:
+///   `frames` = those in the capture, `wrong_length` = the short ones,
+///   `counter_frozen` and `counter_jumps` = what the alive-counter rule gives
+///   over the captured sequence, `decoded` = the rest; no kernel drops;
+/// - before the garbage, the estimates are replay's (VALID, in tolerance):
+///   unknown traffic does not disturb them;
+/// - while garbage comes on the input IDs, the estimate may be anything but
+///   must leave VALID within 2 s (frozen counters, implausible specific
+///   force, an unsteady mass); the VALID estimates published before it does
+///   are reported, not asserted: random payloads whose alive counter happens
+///   to advance are accepted as good frames (a counter that jumps is only
+///   counted, DESIGN.md section 4), so nothing in the frames tells them apart;
+/// - after the garbage stops, VALID again within 8 s, and from then on
+///   replay's estimates within tolerance.
+#[test]
+fn daemon_on_vcan_survives_a_flood_of_random_and_bad_frames() {
+    let dir = tmp_dir("daemon-flood");
+    let drive = dir.join("drive.log");
+    let sent = write_drive(&drive, 0.0, 30.0, |_, _| false);
+    let unknown = dir.join("unknown.log");
+    let remote_sent = write_unknown_traffic(&unknown, 30.0, 1000.0, 0x5EED);
+    let result = daemon_run("daemon-flood", "daemon-flood.sh", &dir)
+        .input("drive.log", &drive)
+        .input("unknown.log", &unknown)
+        .arg("--script-timeout")
+        .arg("120")
+        .run();
+    let log = result.file("daemon.log");
+    assert_eq!(
+        result.file("status").trim(),
+        "0",
+        "exit status; log:\n{log}"
+    );
+    let drops = result.file("candump-drops");
+    assert!(drops.trim().is_empty(), "candump dropped frames:\n{drops}");
+    let captured: u64 = result.file("capture-count").trim().parse().unwrap();
+    let cap = parse_log(&result.file("capture.log"));
+    let ev = events(&cap);
+    let (garbage, clean) = (event(&ev, "GARBAGE"), event(&ev, "CLEAN"));
+    let inputs = input_frames(&cap);
+    let epoch = inputs[0].t_us;
+    let span = secs(inputs.last().unwrap().t_us - epoch);
+    let remote = cap
+        .iter()
+        .filter(|f| f.remote && INPUT_IDS.contains(&f.id))
+        .count();
+    assert_eq!(
+        remote, remote_sent,
+        "remote frames on the input IDs in the capture"
+    );
+    let short = inputs.iter().filter(|f| f.data.len() < 8).count() as u64;
+    let (frozen, jumps) = alive_counts(&inputs);
+    let garbage_frames = inputs.len() - sent.len();
+
+    let stats = statistics(&log);
+    assert_eq!(
+        stat(&stats, "frames"),
+        inputs.len() as u64,
+        "frames read = input-ID frames on the bus"
+    );
+    assert_eq!(
+        stat(&stats, "unknown_id"),
+        0,
+        "unknown frames got past the kernel filters"
+    );
+    assert_eq!(
+        stat(&stats, "remote"),
+        0,
+        "remote frames got past the kernel filters"
+    );
+    assert_eq!(
+        stat(&stats, "wrong_length"),
+        short,
+        "short frames on the input IDs"
+    );
+    assert_eq!(
+        stat(&stats, "counter_frozen"),
+        frozen,
+        "frozen alive counters"
+    );
+    assert_eq!(stat(&stats, "counter_jumps"), jumps, "alive counter jumps");
+    assert_eq!(stat(&stats, "decode_errors"), 0);
+    assert_eq!(
+        stat(&stats, "decoded"),
+        inputs.len() as u64 - short - frozen,
+        "decoded = read - short - frozen"
+    );
+    assert_eq!(
+        stat(&stats, "kernel_drops"),
+        0,
+        "kernel receive queue overflows"
+    );
+    assert_eq!(stat(&stats, "tx_dropped"), 0);
+
+    let bs = broadcasts(&cap);
+    let (_, worst_late, _) = check_grid(&bs, epoch);
+    let reference = by_update(&replay(&drive), secs(sent[0].t_us));
+
+    // Before the garbage: replay's estimates.
+    let before = between(&bs, 0, garbage);
+    let (compared, worst) =
+        compare_with_replay("before the garbage", &before, epoch, &reference, 1);
+    assert!(
+        compared >= 100,
+        "only {compared} updates before the garbage"
+    );
+    assert_eq!(
+        before.last().unwrap().state,
+        EstimateState::Valid,
+        "VALID when the garbage starts"
+    );
+
+    // During: out of VALID within 2 s.
+    let during = between(&bs, garbage, clean);
+    let left = during
+        .iter()
+        .find(|b| b.state != EstimateState::Valid)
+        .unwrap_or_else(|| panic!("VALID throughout the garbage"));
+    let left_after = secs(left.t_us - garbage);
+    assert!(
+        left_after <= 2.0,
+        "still VALID {left_after:.2} s into the garbage"
+    );
+    let mut worst_valid = (0.0f64, 0.0f64, 0.0f64);
+    for b in during.iter().filter(|b| b.t_us < left.t_us) {
+        if let Some(r) = reference.get(&grid(b, epoch).0) {
+            let (m, c, i) = b.deviation(r);
+            worst_valid = (
+                worst_valid.0.max(m),
+                worst_valid.1.max(c),
+                worst_valid.2.max(i),
+            );
+        }
+    }
+    let mut states: Vec<EstimateState> = during.iter().map(|b| b.state).collect();
+    states.dedup();
+
+    // After: VALID again, replay's estimates.
+    let valid_again = bs
+        .iter()
+        .find(|b| b.t_us > clean && b.state == EstimateState::Valid)
+        .unwrap_or_else(|| panic!("never VALID again after the garbage"));
+    let recovery = secs(valid_again.t_us - clean);
+    assert!(
+        recovery <= 8.0,
+        "VALID again {recovery:.2} s after the garbage stopped"
+    );
+    let k_again = grid(valid_again, epoch).0;
+    let (compared_after, worst_after) = compare_with_replay(
+        "after the garbage",
+        &between(&bs, valid_again.t_us, u64::MAX),
+        epoch,
+        &reference,
+        k_again,
+    );
+    assert!(
+        compared_after >= 20,
+        "only {compared_after} updates compared after the garbage"
+    );
+    println!(
+        "flood: {captured} frames captured in {span:.1} s ({:.0} frames/s), {} on the input IDs of which \
+         {garbage_frames} garbage ({short} short, {frozen} frozen, {jumps} counter jumps), {remote} remote; \
+         broadcasts worst {:.1} ms late",
+        captured as f64 / span,
+        inputs.len(),
+        worst_late as f64 / 1e3
+    );
+    println!(
+        "before the garbage: {compared} updates as replay, worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²",
+        worst.0,
+        worst.1 * 1e3,
+        worst.2
+    );
+    println!(
+        "garbage ({:.1} s): left VALID after {left_after:.2} s (to {}); the VALID ones before that off by up to \
+         {:.1} kg, {:.1} mm, {:.1} kg·m²; states {states:?}",
+        secs(clean - garbage),
+        left.state,
+        worst_valid.0,
+        worst_valid.1 * 1e3,
+        worst_valid.2
+    );
+    println!(
+        "after: VALID again {recovery:.2} s after the garbage stopped; {compared_after} updates as replay, \
+         worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²",
+        worst_after.0,
+        worst_after.1 * 1e3,
+        worst_after.2
+    );
+}
+
+/// Test 3 of issue 5: `ip link set vcan0 down`/`up` and `ip link del
+/// vcan0`/re-adding it, mid-run (twice: for about 1 s, then about 2 s).
+///
+/// What the daemon can show, and what is asserted:
+/// - while the link is down or gone nothing can be sent: no broadcast in the
+///   capture between the event markers (DOWN..UP, DEL..ADD);
+/// - it recovers within 1 s of the interface's return: the first broadcast
+///   after it is at most 1 s after the marker sent right after the `ip`
+///   command (the marker's own cansend can even come after the broadcast);
+/// - until the sensors' frames come back, its broadcasts are DEGRADED (the
+///   inputs are stale), and within 1 s of their return it leaves DEGRADED;
+///   then VALID again (within 8 s: the outage leaves a transient in the
+///   filters, which the state shows as CONVERGING);
+/// - the down interface keeps its sockets, the removed one has them reopened.
+#[test]
+fn daemon_on_vcan_recovers_when_the_interface_returns() {
+    let dir = tmp_dir("daemon-link");
+    // The drive in pieces, one per stretch with the interface there (the
+    // log's own gaps about match the outages; the daemon uses kernel stamps).
+    let segs = [(0.0, 8.0), (9.5, 16.0), (17.5, 25.0), (27.5, 32.0)];
+    let mut run = daemon_run("daemon-link", "daemon-link.sh", &dir)
+        .arg("--script-timeout")
+        .arg("120");
+    for (i, &(from, to)) in segs.iter().enumerate() {
+        let name = format!("seg{}.log", i + 1);
+        let path = dir.join(&name);
+        write_drive(&path, from, to, |_, _| false);
+        run = run.input(&name, &path);
+    }
+    let result = run.run();
+    let log = result.file("daemon.log");
+    assert_eq!(
+        result.file("status").trim(),
+        "0",
+        "exit status; log:\n{log}"
+    );
+    let cap = parse_log(&result.file("capture.log"));
+    let ev = events(&cap);
+    let inputs = input_frames(&cap);
+    let epoch = inputs[0].t_us;
+    let bs = broadcasts(&cap);
+    let rel = |t: u64| signed_secs(t, epoch);
+
+    let outages = [
+        ("DOWN", "UP", "down/up"),
+        ("DEL", "ADD", "deleted/re-added"),
+        ("DEL2", "ADD2", "deleted/re-added for longer"),
+    ];
+    for (n, &(gone, back, what)) in outages.iter().enumerate() {
+        let (t_gone, t_back) = (event(&ev, gone), event(&ev, back));
+        let t_next = outages.get(n + 1).map_or(u64::MAX, |o| event(&ev, o.0));
+        let last_before = bs.iter().rfind(|b| b.t_us < t_gone).unwrap();
+        assert_eq!(
+            last_before.state,
+            EstimateState::Valid,
+            "{what}: VALID before"
+        );
+        // Nothing can be sent while the link is down or gone. (The first
+        // broadcast after `ip link set up` may precede the UP marker.)
+        let first = bs
+            .iter()
+            .find(|b| b.t_us > t_gone)
+            .unwrap_or_else(|| panic!("{what}: no broadcast after the outage"));
+        let outage = secs(t_back - t_gone);
+        assert!(
+            signed_secs(first.t_us, t_back) > -0.1,
+            "{what}: a broadcast {:.3} s into a {outage:.2} s outage",
+            secs(first.t_us - t_gone)
+        );
+        let recovery = signed_secs(first.t_us, t_back);
+        assert!(
+            recovery <= 1.0,
+            "{what}: first broadcast {recovery:.3} s after the interface returned (outage {outage:.2} s)"
+        );
+        // Stale inputs until the sensors' frames are back: DEGRADED.
+        let resumed = inputs.iter().find(|f| f.t_us > t_back).unwrap().t_us;
+        let quiet = between(&bs, t_gone, resumed);
+        for b in &quiet {
+            assert_eq!(
+                b.state,
+                EstimateState::Degraded,
+                "{what}: before the sensors resumed"
+            );
+        }
+        let left = bs
+            .iter()
+            .find(|b| b.t_us > resumed && b.state != EstimateState::Degraded)
+            .unwrap();
+        let left_after = secs(left.t_us - resumed);
+        assert!(
+            left_after <= 1.0,
+            "{what}: DEGRADED until {left_after:.2} s after the sensors resumed"
+        );
+        let valid = bs
+            .iter()
+            .find(|b| b.t_us > resumed && b.state == EstimateState::Valid)
+            .unwrap_or_else(|| panic!("{what}: never VALID again"));
+        let valid_after = secs(valid.t_us - resumed);
+        assert!(
+            valid_after <= 8.0,
+            "{what}: VALID again {valid_after:.2} s after the sensors resumed"
+        );
+        let opened: Vec<String> = ["Input(0)", "Output"]
+            .iter()
+            .filter_map(|link| {
+                let t = log_times(&log, &["opened", &format!("link={link}")])
+                    .into_iter()
+                    .find(|&t| t > t_gone && t < t_next)?;
+                Some(format!("{link} {:+.3} s", signed_secs(t, t_back)))
+            })
+            .collect();
+        println!(
+            "{what} at {:.2} s for {outage:.2} s: first broadcast {recovery:+.3} s after the return \
+             ({} {:.1} kg), {} DEGRADED broadcasts before the sensors resumed ({:+.2} s), then {} \
+             {left_after:.2} s after them, VALID {valid_after:.2} s after them; reopened: {}",
+            rel(t_gone),
+            first.state,
+            first.mass,
+            quiet.len(),
+            signed_secs(resumed, t_back),
+            left.state,
+            if opened.is_empty() {
+                "none (socket kept)".to_string()
+            } else {
+                opened.join(", ")
+            }
+        );
+    }
+    assert!(
+        log.contains("interface down; socket kept until it is up again"),
+        "log:\n{log}"
+    );
+    assert!(
+        log.contains("output interface down; dropping broadcasts"),
+        "log:\n{log}"
+    );
+    let stats = statistics(&log);
+    // Each removal loses both sockets, and both are reopened.
+    assert_eq!(stat(&stats, "link_lost"), 4, "sockets lost");
+    assert_eq!(stat(&stats, "reopened"), 4, "sockets reopened");
+    assert!(stat(&stats, "link_down") >= 2, "interface-down reports");
+    assert_eq!(stat(&stats, "kernel_drops"), 0);
+    println!(
+        "link: {} input frames on the bus, {} read; {} broadcasts, {} sent, {} dropped while down or gone",
+        inputs.len(),
+        stat(&stats, "frames"),
+        bs.len(),
+        stat(&stats, "tx_sent"),
+        stat(&stats, "tx_dropped")
     );
 }
