@@ -152,10 +152,15 @@ impl Health {
 
 /// First delay before reopening a lost interface.
 pub const BACKOFF_INITIAL: Duration = Duration::from_millis(100);
-/// Longest delay between reopen attempts.
-pub const BACKOFF_MAX: Duration = Duration::from_secs(5);
+/// Longest delay between reopen attempts. An attempt on a missing interface
+/// costs one socket and a name lookup, and the daemon should be back within
+/// a second of the interface's return (a re-plugged USB adapter, a restarted
+/// gateway driver), however long it was away: with this bound the reopen
+/// comes at most 0.8 s after the return, the next broadcast at most one
+/// update period after that.
+pub const BACKOFF_MAX: Duration = Duration::from_millis(800);
 
-/// Exponential backoff: 100 ms, doubling, at most 5 s.
+/// Exponential backoff: 100 ms, doubling, at most 800 ms.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Backoff {
     next: Duration,
@@ -223,6 +228,6 @@ mod tests {
     fn backoff_doubles_to_its_bound() {
         let mut b = Backoff::default();
         let ms: Vec<_> = (0..8).map(|_| b.next_delay().as_millis()).collect();
-        assert_eq!(ms, [100, 200, 400, 800, 1600, 3200, 5000, 5000]);
+        assert_eq!(ms, [100, 200, 400, 800, 800, 800, 800, 800]);
     }
 }
