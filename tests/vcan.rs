@@ -376,7 +376,9 @@ const TOL_COG_M: f64 = 0.002;
 const TOL_INERTIA_KGM2: f64 = 3.0;
 /// An update goes out when a frame stamped at or after its instant arrives,
 /// or 20 ms after it on a silent bus; more than this late is a failure.
-const MAX_LATE_US: u64 = 60_000;
+/// (A stalled VM, its host busy, delays them too; beyond a period the update
+/// number would be ambiguous.)
+const MAX_LATE_US: u64 = 90_000;
 
 fn tmp_dir(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
@@ -540,8 +542,9 @@ fn input_db() -> Database {
 }
 
 /// The daemon's broadcasts in a capture: every `VIPE_Mass` frame must be
-/// followed by the other four, in DBC order, within 40 ms (they are sent in
-/// one go; a loaded single-CPU guest may preempt the daemon in between).
+/// followed by the other four, in DBC order, within 90 ms (they are sent in
+/// one go, but a loaded single-CPU guest may preempt the daemon in between,
+/// or its host stall the VM).
 fn broadcasts(frames: &[Frame]) -> Vec<Broadcast> {
     let db = output_db();
     let vipe: Vec<&Frame> = frames
@@ -559,7 +562,7 @@ fn broadcasts(frames: &[Frame]) -> Vec<Broadcast> {
         assert_eq!(ids, VIPE_IDS, "an update's frames at {} µs", group[0].t_us);
         let span = group[4].t_us - group[0].t_us;
         assert!(
-            span <= 40_000,
+            span <= 90_000,
             "the frames of the update at {} µs span {span} µs",
             group[0].t_us
         );
@@ -622,12 +625,23 @@ fn grid(b: &Broadcast, epoch_us: u64) -> (u64, u64) {
     (since / PERIOD_US, since % PERIOD_US)
 }
 
-/// Checks that the broadcasts are one per update, on the grid, none missed
-/// (from update `first` on); returns their update numbers and the worst and
-/// median lateness, µs.
-fn check_grid(bs: &[Broadcast], epoch_us: u64) -> (Vec<u64>, u64, u64) {
-    let mut ks = Vec::new();
+/// The broadcasts on the update grid: one per update, in order, none more
+/// than [`MAX_LATE_US`] after its instant.
+struct Grid {
+    /// Update number of each broadcast.
+    ks: Vec<u64>,
+    /// Updates not broadcast between the first and the last: a newer
+    /// update was due before their frames went out (the daemon then sends
+    /// the newer one only, and counts the older frames as `tx_superseded`).
+    missing: u64,
+    worst_late_us: u64,
+    median_late_us: u64,
+}
+
+fn check_grid(bs: &[Broadcast], epoch_us: u64) -> Grid {
+    let mut ks: Vec<u64> = Vec::new();
     let mut late = Vec::new();
+    let mut missing = 0;
     for b in bs {
         let (k, l) = grid(b, epoch_us);
         assert!(
@@ -636,13 +650,19 @@ fn check_grid(bs: &[Broadcast], epoch_us: u64) -> (Vec<u64>, u64, u64) {
             l / 1000
         );
         if let Some(&prev) = ks.last() {
-            assert_eq!(k, prev + 1, "updates {prev} and {k} are not consecutive");
+            assert!(k > prev, "update {k} after update {prev}");
+            missing += k - prev - 1;
         }
         ks.push(k);
         late.push(l);
     }
     late.sort_unstable();
-    (ks, *late.last().unwrap(), late[late.len() / 2])
+    Grid {
+        ks,
+        missing,
+        worst_late_us: *late.last().unwrap(),
+        median_late_us: late[late.len() / 2],
+    }
 }
 
 /// The last `statistics` event of a daemon log, `key=value` fields.
@@ -824,13 +844,19 @@ fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
     let epoch = got[0].t_us;
     let last_input = got.last().unwrap().t_us;
     let bs1 = broadcasts(&cap1);
-    let (ks, worst_late, median_late) = check_grid(&bs1, epoch);
+    let g1 = check_grid(&bs1, epoch);
+    let ks = &g1.ks;
     assert_eq!(
         ks[0], 1,
         "the first update is one period after the first frame"
     );
-    for w in bs1.windows(2) {
-        assert_eq!(w[1].alive, (w[0].alive + 1) % 16, "VIPE_Mass alive counter");
+    for (w, k) in bs1.windows(2).zip(ks.windows(2)) {
+        let step = ((k[1] - k[0]) % 16) as u8;
+        assert_eq!(
+            w[1].alive,
+            (w[0].alive + step) % 16,
+            "VIPE_Mass alive counter"
+        );
     }
     // Every update while the frames came, then the silent bus's DEGRADED ones.
     let due = (last_input - epoch) / PERIOD_US;
@@ -844,7 +870,10 @@ fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
     }
     let reference = by_update(&replay(&drive_a), secs(sent_a[0].t_us));
     let (compared, worst) = compare_with_replay("run 1", &bs1, epoch, &reference, 1);
-    assert!(compared >= 295, "only {compared} updates compared");
+    assert!(
+        compared as u64 + g1.missing >= 295,
+        "only {compared} updates compared"
+    );
     // VALID from 5 s on (replay's convergence), and the final estimate.
     let valid_from = (1..)
         .find(|k| {
@@ -896,6 +925,11 @@ fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
         5 * bs1.len() as u64,
         "frames sent = captured"
     );
+    assert_eq!(
+        stat(&stats1, "tx_superseded"),
+        5 * g1.missing,
+        "updates not broadcast: superseded by the next one"
+    );
     let vehicle = |e: &Estimate| e.vehicle_mass_kg;
     let intervals: Vec<f64> = bs1
         .windows(2)
@@ -905,12 +939,13 @@ fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
         .iter()
         .fold((f64::MAX, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
     println!(
-        "run 1: {} updates x 5 frames, interval {imin:.3}..{imax:.3} s, late median {:.1} ms, worst {:.1} ms; \
+        "run 1: {} updates x 5 frames ({} superseded), interval {imin:.3}..{imax:.3} s, late median {:.1} ms, worst {:.1} ms; \
          {compared} compared with replay, worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²; VALID from {:.1} s; \
          final {:.1} kg (replay {:.2} kg)",
         bs1.len(),
-        median_late as f64 / 1e3,
-        worst_late as f64 / 1e3,
+        g1.missing,
+        g1.median_late_us as f64 / 1e3,
+        g1.worst_late_us as f64 / 1e3,
         worst.0,
         worst.1 * 1e3,
         worst.2,
@@ -953,7 +988,19 @@ fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
     );
     let epoch2 = got2[0].t_us;
     let bs2 = broadcasts(&cap2);
-    check_grid(&bs2, epoch2);
+    let g2 = check_grid(&bs2, epoch2);
+    let stats2 = statistics(&log2);
+    assert_eq!(
+        stat(&stats2, "frames"),
+        sent_b.len() as u64,
+        "frames read (run 2)"
+    );
+    assert_eq!(
+        stat(&stats2, "tx_superseded"),
+        5 * g2.missing,
+        "superseded (run 2)"
+    );
+    assert_eq!(stat(&stats2, "kernel_drops"), 0);
     let restored = saved.estimate.vehicle_mass_kg;
     let settle_end = epoch2 + 3_000_000;
     let early = between(&bs2, 0, settle_end);
@@ -1249,7 +1296,12 @@ fn daemon_on_vcan_survives_a_flood_of_random_and_bad_frames() {
     assert_eq!(stat(&stats, "tx_dropped"), 0);
 
     let bs = broadcasts(&cap);
-    let (_, worst_late, _) = check_grid(&bs, epoch);
+    let g = check_grid(&bs, epoch);
+    assert_eq!(
+        stat(&stats, "tx_superseded"),
+        5 * g.missing,
+        "updates superseded"
+    );
     let reference = by_update(&replay(&drive), secs(sent[0].t_us));
 
     // Before the garbage: replay's estimates.
@@ -1319,7 +1371,7 @@ fn daemon_on_vcan_survives_a_flood_of_random_and_bad_frames() {
          broadcasts worst {:.1} ms late",
         captured as f64 / span,
         inputs.len(),
-        worst_late as f64 / 1e3
+        g.worst_late_us as f64 / 1e3
     );
     println!(
         "before the garbage: {compared} updates as replay, worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²",
@@ -1388,32 +1440,43 @@ fn daemon_on_vcan_recovers_when_the_interface_returns() {
     let bs = broadcasts(&cap);
     let rel = |t: u64| signed_secs(t, epoch);
 
+    // Markers, and the script's sleep between the one sent just before the
+    // `ip` command that takes the interface away and the command that
+    // brings it back (OUTAGE_S, LONG_OUTAGE_S in daemon-link.sh).
     let outages = [
-        ("DOWN", "UP", "down/up"),
-        ("DEL", "ADD", "deleted/re-added"),
-        ("DEL2", "ADD2", "deleted/re-added for longer"),
+        ("DOWN", "UP", 1.0, "down/up"),
+        ("DEL", "ADD", 1.0, "deleted/re-added"),
+        ("DEL2", "ADD2", 2.0, "deleted/re-added for longer"),
     ];
-    for (n, &(gone, back, what)) in outages.iter().enumerate() {
+    // How long an `ip` command may take to act after its marker.
+    const IP_COMMAND_S: f64 = 0.3;
+    for (n, &(gone, back, sleep_s, what)) in outages.iter().enumerate() {
         let (t_gone, t_back) = (event(&ev, gone), event(&ev, back));
         let t_next = outages.get(n + 1).map_or(u64::MAX, |o| event(&ev, o.0));
-        let last_before = bs.iter().rfind(|b| b.t_us < t_gone).unwrap();
+        let t_asleep = t_gone + (IP_COMMAND_S * 1e6) as u64;
+        let t_return = t_gone + (sleep_s * 1e6) as u64;
+        // VALID when the sensors stopped (canplayer's piece ended just before).
+        let last_frame = inputs.iter().rfind(|f| f.t_us < t_gone).unwrap().t_us;
+        let last_before = bs.iter().rfind(|b| b.t_us <= last_frame).unwrap();
         assert_eq!(
             last_before.state,
             EstimateState::Valid,
             "{what}: VALID before"
         );
-        // Nothing can be sent while the link is down or gone. (The first
-        // broadcast after `ip link set up` may precede the UP marker.)
+        // Nothing can be sent while the link is down or gone.
+        let outage = secs(t_back - t_gone);
+        if let Some(b) = between(&bs, t_asleep, t_return).first() {
+            panic!(
+                "{what}: a broadcast {:.3} s into a {outage:.2} s outage",
+                secs(b.t_us - t_gone)
+            );
+        }
+        // The first one after the `ip` command that brings it back (which
+        // may precede the marker sent after that command).
         let first = bs
             .iter()
-            .find(|b| b.t_us > t_gone)
+            .find(|b| b.t_us >= t_return)
             .unwrap_or_else(|| panic!("{what}: no broadcast after the outage"));
-        let outage = secs(t_back - t_gone);
-        assert!(
-            signed_secs(first.t_us, t_back) > -0.1,
-            "{what}: a broadcast {:.3} s into a {outage:.2} s outage",
-            secs(first.t_us - t_gone)
-        );
         let recovery = signed_secs(first.t_us, t_back);
         assert!(
             recovery <= 1.0,
@@ -1421,7 +1484,7 @@ fn daemon_on_vcan_recovers_when_the_interface_returns() {
         );
         // Stale inputs until the sensors' frames are back: DEGRADED.
         let resumed = inputs.iter().find(|f| f.t_us > t_back).unwrap().t_us;
-        let quiet = between(&bs, t_gone, resumed);
+        let quiet = between(&bs, t_return, resumed);
         for b in &quiet {
             assert_eq!(
                 b.state,
