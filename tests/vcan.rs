@@ -27,6 +27,13 @@ use std::process::Command;
 /// and "END").
 const MARKER_ID: u32 = 0x1FFF_FFFF;
 
+/// The tests replay in real time and measure time, CPU and latency, and a
+/// VM under software emulation needs a host core of its own to keep its
+/// schedule: two at once on the 2-core machines (cargo runs the tests of a
+/// binary in parallel) made canplayer fall behind by up to 1.7 s and moved
+/// estimates by their tolerance. So the harness runs one at a time.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// One run of the harness: a guest script with its inputs and binaries.
 struct VcanRun {
     name: String,
@@ -73,8 +80,10 @@ impl VcanRun {
     }
 
     /// Runs the harness; panics with its reason, the script's log and where
-    /// the VM's console log is when anything fails.
+    /// the VM's console log is when anything fails. One run at a time (see
+    /// [`ONE_AT_A_TIME`]).
     fn run(self) -> VcanResult {
+        let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
         let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
         let dir = tmp.join("vcan").join(&self.name);
         let harness = repo().join("tests/vm/vcan-run.py");
@@ -368,12 +377,42 @@ const PERIOD_US: u64 = 100_000;
 /// `estimator.state.hold_time_s`.
 const HOLD_S: f64 = 2.0;
 
-/// A live estimate against replay's at the same update: the outputs' DBC
-/// resolution (0.1 kg, 1 mm, 1 kg·m²) plus what a few milliseconds of
-/// canplayer jitter move across an update boundary.
-const TOL_MASS_KG: f64 = 2.0;
-const TOL_COG_M: f64 = 0.002;
-const TOL_INERTIA_KGM2: f64 = 3.0;
+/// How far a live estimate may be from replay's at the same update.
+#[derive(Debug, Clone, Copy)]
+struct Tolerance {
+    mass_kg: f64,
+    cog_m: f64,
+    inertia_kgm2: f64,
+}
+
+/// Live against `inertiad replay` of the log canplayer played. The frames
+/// are the same, their stamps are not: the kernel stamps them when canplayer
+/// sends them, a few milliseconds off the log's schedule (its 1 ms sleep
+/// loop, the emulated CPU), and the estimator's filters snap every sample to
+/// the nearest tick of its cycle counted from the first sample, so a frame
+/// stamped near half a cycle from that tick grid goes to the neighbouring
+/// tick (one sample replaced, one held). Measured on a quiet bus: up to
+/// 3.1 kg, 2.2 mm, 2.4 kg·m² (0.16 % of the mass, under half its 1-sigma),
+/// hence this tolerance, twice issue 5's example (2 kg, 2 mm, 3 kg·m²).
+const TOLERANCE: Tolerance = Tolerance {
+    mass_kg: 4.0,
+    cog_m: 0.004,
+    inertia_kgm2: 6.0,
+};
+
+/// Live against `inertiad replay` of the captured frames, stamped as the
+/// daemon saw them: the same frames, the same stamps, but to the µs only
+/// (candump's resolution; the daemon reads ns), and the tick snapping makes
+/// the estimate depend on that too: ±1 µs of noise on the bundled drive's
+/// stamps moves replay's mass by up to 0.8 kg, the COG by 1.1 mm, the pitch
+/// inertia by 1.4 kg·m². Measured: 0.05 kg, 0.5 mm, 0.5 kg·m² (half the
+/// DBC's resolution), once 0.27 kg.
+const SAME_STAMPS: Tolerance = Tolerance {
+    mass_kg: 1.5,
+    cog_m: 0.002,
+    inertia_kgm2: 3.0,
+};
+
 /// An update goes out when a frame stamped at or after its instant arrives,
 /// or 20 ms after it on a silent bus; more than this late is a failure.
 /// (A stalled VM, its host busy, delays them too; beyond a period the update
@@ -497,6 +536,26 @@ fn by_update(estimates: &[Estimate], t0_s: f64) -> HashMap<u64, Estimate> {
         .collect()
 }
 
+/// `inertiad replay --json` of captured frames, with their capture stamps
+/// (written to `dir/name`), by update number from the first.
+fn replay_captured(dir: &Path, name: &str, frames: &[&Frame]) -> HashMap<u64, Estimate> {
+    let text: String = frames
+        .iter()
+        .map(|f| {
+            let data: String = f.data.iter().map(|b| format!("{b:02X}")).collect();
+            format!(
+                "({}.{:06}) can0 {:03X}#{data}\n",
+                f.t_us / 1_000_000,
+                f.t_us % 1_000_000,
+                f.id
+            )
+        })
+        .collect();
+    let path = dir.join(name);
+    fs::write(&path, text).unwrap();
+    by_update(&replay(&path), secs(frames[0].t_us))
+}
+
 /// One update as the bus saw it: the five `VIPE_*` frames, decoded with
 /// `dbc/inertiad.dbc`.
 #[derive(Debug, Clone, Copy)]
@@ -525,9 +584,9 @@ impl Broadcast {
         )
     }
 
-    fn within_tolerance(&self, e: &Estimate) -> bool {
+    fn within(&self, e: &Estimate, tol: Tolerance) -> bool {
         let (m, c, i) = self.deviation(e);
-        m <= TOL_MASS_KG && c <= TOL_COG_M && i <= TOL_INERTIA_KGM2
+        m <= tol.mass_kg && c <= tol.cog_m && i <= tol.inertia_kgm2
     }
 }
 
@@ -756,6 +815,7 @@ fn compare_with_replay(
     epoch_us: u64,
     reference: &HashMap<u64, Estimate>,
     from_k: u64,
+    tol: Tolerance,
 ) -> (usize, (f64, f64, f64)) {
     let mut compared = 0;
     let mut worst = (0.0f64, 0.0f64, 0.0f64);
@@ -782,10 +842,10 @@ fn compare_with_replay(
             let (m, c, i) = b.deviation(r);
             worst = (worst.0.max(m), worst.1.max(c), worst.2.max(i));
             assert!(
-                b.within_tolerance(r),
+                b.within(r, tol),
                 "{what}: update {k} ({:.1} s): live mass {:.1} kg, COG {:?} m, inertia {:?} kg·m²; \
                  replay {:.2} kg, [{:.4}, {:.4}, {:.4}] m, [{:.1}, {:.1}, {:.1}] kg·m² \
-                 (tolerance {TOL_MASS_KG} kg, {TOL_COG_M} m, {TOL_INERTIA_KGM2} kg·m²)",
+                 (tolerance {tol:?})",
                 k as f64 * 0.1,
                 b.mass,
                 b.cog,
@@ -869,11 +929,15 @@ fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
         assert_eq!(b.state, EstimateState::Degraded, "after the drive's end");
     }
     let reference = by_update(&replay(&drive_a), secs(sent_a[0].t_us));
-    let (compared, worst) = compare_with_replay("run 1", &bs1, epoch, &reference, 1);
+    let (compared, worst) = compare_with_replay("run 1", &bs1, epoch, &reference, 1, TOLERANCE);
     assert!(
         compared as u64 + g1.missing >= 295,
         "only {compared} updates compared"
     );
+    // The same frames with the stamps the daemon saw.
+    let same = replay_captured(&dir, "captured1.log", &got);
+    let (_, worst_same) =
+        compare_with_replay("run 1 (same stamps)", &bs1, epoch, &same, 1, SAME_STAMPS);
     // VALID from 5 s on (replay's convergence), and the final estimate.
     let valid_from = (1..)
         .find(|k| {
@@ -895,7 +959,7 @@ fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
     let final_live = bs1.iter().rfind(|b| grid(b, epoch).0 == due).unwrap();
     let final_ref = &reference[&due];
     assert!(
-        final_live.within_tolerance(final_ref),
+        final_live.within(final_ref, TOLERANCE),
         "final estimate: {final_live:?} vs {final_ref:?}"
     );
     let stats1 = statistics(&log1);
@@ -940,7 +1004,8 @@ fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
         .fold((f64::MAX, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
     println!(
         "run 1: {} updates x 5 frames ({} superseded), interval {imin:.3}..{imax:.3} s, late median {:.1} ms, worst {:.1} ms; \
-         {compared} compared with replay, worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²; VALID from {:.1} s; \
+         {compared} compared with replay, worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m² \
+         (with the captured stamps {:.2} kg, {:.1} mm, {:.1} kg·m²); VALID from {:.1} s; \
          final {:.1} kg (replay {:.2} kg)",
         bs1.len(),
         g1.missing,
@@ -949,6 +1014,9 @@ fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
         worst.0,
         worst.1 * 1e3,
         worst.2,
+        worst_same.0,
+        worst_same.1 * 1e3,
+        worst_same.2,
         valid_from as f64 * 0.1,
         final_live.mass,
         vehicle(final_ref),
@@ -1093,7 +1161,8 @@ fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
         );
     }
     let reference2 = by_update(&replay(&drive_b), secs(sent_b[0].t_us));
-    let (compared2, worst2) = compare_with_replay("run 2", &bs2, epoch2, &reference2, 60);
+    let (compared2, worst2) =
+        compare_with_replay("run 2", &bs2, epoch2, &reference2, 60, TOLERANCE);
     println!(
         "run 2 after the restored start: {compared2} updates compared with replay of the same log, \
          worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²",
@@ -1303,11 +1372,22 @@ fn daemon_on_vcan_survives_a_flood_of_random_and_bad_frames() {
         "updates superseded"
     );
     let reference = by_update(&replay(&drive), secs(sent[0].t_us));
+    // Throughout, garbage included: what replay makes of the same frames
+    // with the same stamps.
+    let same = replay_captured(&dir, "captured.log", &inputs);
+    let (compared_same, worst_same) =
+        compare_with_replay("flood (same stamps)", &bs, epoch, &same, 1, SAME_STAMPS);
 
-    // Before the garbage: replay's estimates.
+    // Before the garbage: replay's estimates of the clean drive.
     let before = between(&bs, 0, garbage);
-    let (compared, worst) =
-        compare_with_replay("before the garbage", &before, epoch, &reference, 1);
+    let (compared, worst) = compare_with_replay(
+        "before the garbage",
+        &before,
+        epoch,
+        &reference,
+        1,
+        TOLERANCE,
+    );
     assert!(
         compared >= 100,
         "only {compared} updates before the garbage"
@@ -1360,6 +1440,7 @@ fn daemon_on_vcan_survives_a_flood_of_random_and_bad_frames() {
         epoch,
         &reference,
         k_again,
+        TOLERANCE,
     );
     assert!(
         compared_after >= 20,
@@ -1374,10 +1455,14 @@ fn daemon_on_vcan_survives_a_flood_of_random_and_bad_frames() {
         g.worst_late_us as f64 / 1e3
     );
     println!(
-        "before the garbage: {compared} updates as replay, worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²",
+        "before the garbage: {compared} updates as replay, worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²; \
+         the whole run as replay of the captured frames ({compared_same} updates): worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²",
         worst.0,
         worst.1 * 1e3,
-        worst.2
+        worst.2,
+        worst_same.0,
+        worst_same.1 * 1e3,
+        worst_same.2
     );
     println!(
         "garbage ({:.1} s): left VALID after {left_after:.2} s (to {}); the VALID ones before that off by up to \
@@ -1558,4 +1643,343 @@ fn daemon_on_vcan_recovers_when_the_interface_returns() {
         stat(&stats, "tx_sent"),
         stat(&stats, "tx_dropped")
     );
+}
+
+/// Frames a second of the full-load test: a classic CAN bus at 500 kbit/s
+/// carries about 4,000 8-byte frames a second, at 1 Mbit/s about 8,000.
+const FULL_LOAD_FPS: f64 = 8000.0;
+/// How long the load lasts, s.
+const FULL_LOAD_S: f64 = 20.0;
+
+/// The first `seconds` of the drive merged with frames on other standard
+/// IDs (neither the daemon's inputs nor its broadcasts; random lengths and
+/// data, evenly spaced) up to `rate` frames a second in all, as candump log
+/// lines with the drive's time base. Returns the drive's frames.
+fn write_full_load(path: &Path, seconds: f64, rate: f64, seed: u64) -> Vec<Frame> {
+    let drive: Vec<&(f64, u32, String)> =
+        d_drive().iter().filter(|(t, _, _)| *t < seconds).collect();
+    let n_other = (seconds * rate) as usize - drive.len();
+    let mut rng = Rng(seed);
+    let mut lines: Vec<(u64, String)> = drive
+        .iter()
+        .map(|(t, _, line)| ((t * 1e6).round() as u64, line.clone()))
+        .collect();
+    for i in 0..n_other {
+        let t_us = ((i as f64 + 0.5) * seconds * 1e6 / n_other as f64) as u64;
+        let id = loop {
+            let id = rng.below(0x800) as u32;
+            if !INPUT_IDS.contains(&id) && !VIPE_IDS.contains(&id) {
+                break id;
+            }
+        };
+        let len = rng.below(9) as usize;
+        let data: String = (0..len)
+            .map(|_| format!("{:02X}", rng.below(256)))
+            .collect();
+        lines.push((t_us, log_line(t_us, &format!("{id:03X}#{data}"))));
+    }
+    lines.sort_by_key(|(t, _)| *t);
+    let text: String = lines.into_iter().map(|(_, l)| l).collect();
+    fs::write(path, &text).unwrap();
+    let frames: String = drive.iter().map(|(_, _, l)| l.as_str()).collect();
+    parse_log(&frames)
+}
+
+/// Test 6 of issue 5, a benchmark figure (docs/performance.md, "Daemon under
+/// full bus load"): about 8,000 frames/s for 20 s on vcan0, the drive's 210
+/// frames/s among them. Reported: the daemon's CPU share (utime+stime over
+/// the interval), VmRSS/VmHWM, kernel drops (SO_RXQ_OVFL, the daemon's
+/// statistics) and candump's DROPCOUNT. Asserted: the load was there, no
+/// frame the daemon reads was dropped, its broadcasts kept the grid, and
+/// they are what replay makes of the captured frames (same stamps). The
+/// CPU share is not a pass/fail figure: under TCG every instruction is
+/// emulated, so it is pessimistic by an order of magnitude (see
+/// `daemon_loop_cpu_at_full_bus_load_on_the_memory_bus` for the host's).
+#[test]
+fn daemon_on_vcan_under_full_bus_load() {
+    let dir = tmp_dir("daemon-load");
+    let load = dir.join("load.log");
+    let drive = write_full_load(&load, FULL_LOAD_S, FULL_LOAD_FPS, 0xB05);
+    let drive_log = dir.join("drive.log");
+    write_drive(&drive_log, 0.0, FULL_LOAD_S, |_, _| false);
+    let result = daemon_run("daemon-load", "daemon-load.sh", &dir)
+        .input("load.log", &load)
+        .arg("--script-timeout")
+        .arg("120")
+        .run();
+    let log = result.file("daemon.log");
+    assert_eq!(
+        result.file("status").trim(),
+        "0",
+        "exit status; log:\n{log}"
+    );
+    let m = key_values(&result.file("load.txt"));
+    let drops = result.file("candump-drops");
+    assert!(
+        drops.trim().is_empty(),
+        "candump dropped frames, the capture is incomplete:\n{drops}"
+    );
+    let cap = parse_log(&result.file("capture.log"));
+    let inputs = input_frames(&cap);
+    assert_eq!(inputs.len(), drive.len(), "the drive's frames on the bus");
+    let epoch = inputs[0].t_us;
+    let span = secs(inputs.last().unwrap().t_us - epoch);
+    // Markers and the daemon's broadcasts are in the capture too.
+    let rate = m["captured_lines"] / m["seconds"];
+    assert!(
+        rate >= 0.9 * FULL_LOAD_FPS,
+        "only {rate:.0} frames/s on the bus (canplayer could not keep up: {:.1} s for {FULL_LOAD_S} s)",
+        m["seconds"]
+    );
+    let stats = statistics(&log);
+    assert_eq!(
+        stat(&stats, "frames"),
+        drive.len() as u64,
+        "frames the daemon read"
+    );
+    assert_eq!(
+        stat(&stats, "kernel_drops"),
+        0,
+        "kernel drops (SO_RXQ_OVFL)"
+    );
+    assert_eq!(stat(&stats, "unknown_id"), 0);
+    let bs = broadcasts(&cap);
+    let g = check_grid(&bs, epoch);
+    assert_eq!(stat(&stats, "tx_superseded"), 5 * g.missing);
+    let reference = by_update(&replay(&drive_log), secs(drive[0].t_us));
+    // What replay makes of the same frames with the same stamps.
+    let same = replay_captured(&dir, "captured.log", &inputs);
+    let (compared_same, worst_same) = compare_with_replay(
+        "under full load (same stamps)",
+        &bs,
+        epoch,
+        &same,
+        1,
+        SAME_STAMPS,
+    );
+    // Compared with replay of the drive, reported only: canplayer, candump and the daemon
+    // share one emulated CPU, nearly saturated, so canplayer sends in bursts
+    // and falls behind by milliseconds (when the host stalls the VM, by a
+    // hundred): the frames are stamped further from the drive's schedule than
+    // on a quiet bus, and the filters see other sample times.
+    let (mut compared, mut other_state) = (0, 0);
+    let mut worst = (0.0f64, 0.0f64, 0.0f64);
+    for b in &bs {
+        let Some(r) = reference.get(&grid(b, epoch).0) else {
+            continue;
+        };
+        compared += 1;
+        if b.state != r.state {
+            other_state += 1;
+        } else if r.state == EstimateState::Valid {
+            let (m, c, i) = b.deviation(r);
+            worst = (worst.0.max(m), worst.1.max(c), worst.2.max(i));
+        }
+    }
+    let schedule_ms = inputs
+        .iter()
+        .zip(&drive)
+        .map(|(c, d)| signed_secs(c.t_us - epoch, d.t_us - drive[0].t_us) * 1e3)
+        .fold(0.0f64, |a, x| a.max(x.abs()));
+    // The emulated CPU against the host's: the same replay, timed on both.
+    let host_replay = (0..3)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            let out = Command::new(env!("CARGO_BIN_EXE_inertiad"))
+                .arg("replay")
+                .arg("--config")
+                .arg(repo().join("config/inertiad.toml"))
+                .args(["-q", "-o", "/dev/null"])
+                .arg(&load)
+                .output()
+                .unwrap();
+            assert!(out.status.success());
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::MAX, f64::min);
+    let slowdown = m["replay_seconds"] / host_replay;
+    let tick = 1.0 / m["clk_tck"];
+    let share = |ticks: f64| 100.0 * ticks * tick / m["seconds"];
+    println!(
+        "full load in the VM (TCG): {rate:.0} frames/s for {:.1} s ({} of them the daemon's, over {span:.1} s); \
+         daemon {:.2} % of the CPU ({} ticks), VmRSS {} kB at start, {} kB at the end, VmHWM {} kB; \
+         kernel drops {}, candump DROPCOUNT lines {}; canplayer {:.1} %, candump {:.1} %, guest idle {:.1} %; \
+         input frames up to {schedule_ms:.0} ms off the drive's schedule; broadcasts worst {:.1} ms late, {} superseded; \
+         against replay of the drive: {compared} updates, {other_state} in another state, the VALID ones off by up to \
+         {:.2} kg, {:.1} mm, {:.1} kg·m²; of the captured frames: {compared_same} updates, worst \
+         {:.2} kg, {:.1} mm, {:.1} kg·m²; \
+         replay of the load: {:.2} s in the VM, {:.3} s on the host: the emulated CPU {slowdown:.0}x slower, \
+         so the daemon's share would be about {:.2} % natively",
+        m["seconds"],
+        drive.len(),
+        share(m["daemon_ticks"]),
+        m["daemon_ticks"],
+        m["rss_start_kb"],
+        m["rss_kb"],
+        m["hwm_kb"],
+        stat(&stats, "kernel_drops"),
+        m["candump_dropcount_lines"],
+        share(m["canplayer_ticks"]),
+        share(m["candump_ticks"]),
+        100.0 * m["guest_idle_ticks"] / m["guest_total_ticks"],
+        g.worst_late_us as f64 / 1e3,
+        g.missing,
+        worst.0,
+        worst.1 * 1e3,
+        worst.2,
+        worst_same.0,
+        worst_same.1 * 1e3,
+        worst_same.2,
+        m["replay_seconds"],
+        host_replay,
+        share(m["daemon_ticks"]) / slowdown
+    );
+}
+
+/// CPU time of the calling thread, s.
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid timespec to write to.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime");
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// The host's figure beside the VM's (docs/performance.md): the daemon loop
+/// (`run_daemon`, the same code as `inertiad run`) over the in-memory bus,
+/// fed 8,000 frames/s for 20 s of tokio's paused clock, on one thread whose
+/// CPU time is measured: the drive among other traffic (the bus filters the
+/// other IDs out, as the kernel does), and the worst case, every frame on
+/// the daemon's input IDs (the drive's frames, time-compressed). The figure
+/// includes feeding the bus; the same feeding with no daemon is measured
+/// too and reported beside it.
+///
+/// `cargo test --release --test vcan daemon_loop_cpu -- --ignored --nocapture`
+#[test]
+#[ignore = "benchmark; run with --ignored --nocapture"]
+fn daemon_loop_cpu_at_full_bus_load_on_the_memory_bus() {
+    use inertiad::frame::CanFrame;
+    use inertiad::shell::daemon::bus::MemoryBus;
+    use inertiad::shell::daemon::clock::TokioClock;
+    use inertiad::shell::daemon::notify::RecordingNotifier;
+    use inertiad::shell::daemon::{self, Options};
+
+    const T0: u64 = 1_700_000_000_000_000_000;
+    let to_frame = |f: &Frame| CanFrame::classic(f.id, false, &f.data).unwrap();
+    let dir = tmp_dir("daemon-loop-cpu");
+    // The realistic mix, as in the VM.
+    let mixed_log = dir.join("mixed.log");
+    write_full_load(&mixed_log, FULL_LOAD_S, FULL_LOAD_FPS, 0xB05);
+    let mixed: Vec<(u64, CanFrame)> = parse_log(&fs::read_to_string(&mixed_log).unwrap())
+        .iter()
+        .map(|f| ((f.t_us - 1_700_000_000_000_000) * 1000, to_frame(f)))
+        .collect();
+    // The worst case: the drive's frames in order, 8,000 a second.
+    let n = (FULL_LOAD_S * FULL_LOAD_FPS) as usize;
+    let drive_frames: Vec<CanFrame> = d_drive()
+        .iter()
+        .map(|(_, _, line)| to_frame(&parse_log(line)[0]))
+        .collect();
+    let inputs_only: Vec<(u64, CanFrame)> = (0..n)
+        .map(|i| {
+            (
+                (i as f64 * 1e9 / FULL_LOAD_FPS) as u64,
+                drive_frames[i % drive_frames.len()],
+            )
+        })
+        .collect();
+
+    let mut config = fs::read_to_string(guest_config(&dir)).unwrap();
+    config = config
+        .replace(
+            "\"reference_vehicle.dbc\"",
+            &format!("\"{}\"", repo().join("dbc/reference_vehicle.dbc").display()),
+        )
+        .replace(
+            "\"inertiad.dbc\"",
+            &format!("\"{}\"", repo().join("dbc/inertiad.dbc").display()),
+        )
+        .replace(
+            "state_directory = \"state\"",
+            &format!("state_directory = \"{}\"", dir.join("state").display()),
+        );
+    let config_path = dir.join("memory-bus.toml");
+    fs::write(&config_path, config).unwrap();
+
+    // (CPU s, frames read, frames sent) of one run; no daemon: feeding only.
+    let run = |frames: &[(u64, CanFrame)], with_daemon: bool| -> (f64, u64, u64) {
+        let _ = fs::remove_dir_all(dir.join("state"));
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .start_paused(true)
+            .build()
+            .unwrap();
+        let cpu0 = thread_cpu_s();
+        let (read, sent) = rt.block_on(async {
+            let bus = MemoryBus::with_interfaces(&["vcan0"]);
+            let clock = TokioClock::starting_at(T0);
+            let (control, rx) = tokio::sync::mpsc::channel(8);
+            let task = with_daemon.then(|| {
+                let (loaded, gateway) = daemon::load(&config_path).unwrap();
+                tokio::spawn(daemon::run_daemon(
+                    loaded,
+                    gateway,
+                    bus.clone(),
+                    clock,
+                    RecordingNotifier::default(),
+                    rx,
+                    Options::new(config_path.clone()),
+                ))
+            });
+            tokio::task::yield_now().await;
+            for &(t, f) in frames {
+                tokio::time::sleep_until(clock.instant_of(T0 + t)).await;
+                bus.push("vcan0", T0 + t, f);
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+            match task {
+                Some(task) => {
+                    control
+                        .send(inertiad::shell::daemon::signals::Control::Shutdown)
+                        .await
+                        .unwrap();
+                    let report = task.await.unwrap();
+                    (report.counters.frames, report.health.tx_sent)
+                }
+                None => (0, 0),
+            }
+        });
+        (thread_cpu_s() - cpu0, read, sent)
+    };
+    println!(
+        "daemon loop over the memory bus, {FULL_LOAD_FPS} frames/s for {FULL_LOAD_S} s of paused time, one thread:"
+    );
+    for (name, frames) in [
+        ("drive among other traffic", &mixed),
+        ("every frame an input", &inputs_only),
+    ] {
+        // Best of three: the machine is shared.
+        let best = |with_daemon: bool| {
+            (0..3)
+                .map(|_| run(frames, with_daemon))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .unwrap()
+        };
+        let (feed, _, _) = best(false);
+        let (total, read, sent) = best(true);
+        assert!(sent > 0 && read > 0);
+        println!(
+            "  {name}: {:.3} s CPU = {:.2} % of one core ({read} frames read, {sent} sent); \
+             feeding the bus alone {:.3} s = {:.2} %; the daemon's share {:.2} % ({:.2} µs per frame read)",
+            total,
+            100.0 * total / FULL_LOAD_S,
+            feed,
+            100.0 * feed / FULL_LOAD_S,
+            100.0 * (total - feed) / FULL_LOAD_S,
+            (total - feed) * 1e6 / read as f64
+        );
+    }
 }
