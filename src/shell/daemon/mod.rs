@@ -237,7 +237,7 @@ pub async fn run_daemon<B: CanBus, C: Clock, N: Notifier>(
                 Some(Control::Shutdown) | None => break,
             },
             (link, result) = d.bus.recv() => d.on_receive(link, result),
-            () = tokio::time::sleep_until(deadline) => {}
+            () = tokio::time::sleep_until(deadline) => d.on_gateway_timer(),
         }
         d.on_timers();
     }
@@ -713,10 +713,13 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
         deadline
     }
 
-    fn on_timers(&mut self) {
-        let mono = Instant::now();
+    /// The gateway's update when no frame has run it by [`LATE_FRAME_GRACE`]
+    /// after its instant. Only from the timer branch, which `select!` takes
+    /// when the bus has nothing to deliver: after a stall the clock is past
+    /// the grace while frames stamped before the instant still wait to be
+    /// read, and those belong in the update (as in replay).
+    fn on_gateway_timer(&mut self) {
         let now_wall = self.clock.now_ns();
-        // The gateway, when no frame has run its update.
         if let Some(due) = self.gateway.poll_timeout() {
             let grace = u64::try_from(LATE_FRAME_GRACE.as_nanos()).unwrap_or(u64::MAX);
             if self.time.peek(now_wall) >= due.saturating_add(grace) {
@@ -725,6 +728,10 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
                 self.drain_gateway();
             }
         }
+    }
+
+    fn on_timers(&mut self) {
+        let mono = Instant::now();
         for i in 0..self.slots.len() {
             if let LinkState::Closed { retry_at } = self.slots[i].state
                 && retry_at <= mono
