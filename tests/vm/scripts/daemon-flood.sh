@@ -15,10 +15,11 @@
 # on the daemon's own VIPE IDs too, and the capture could no longer tell its
 # broadcasts from cangen's frames.
 #
-# The full capture stays in the guest (it is large); what comes back is the
-# frames the daemon reads or sends (input and VIPE IDs) and the markers
-# (capture.log), a count of every captured frame (capture-count) and
-# candump's DROPCOUNT lines (candump-drops).
+# The full capture stays in the scratch directory (it is large: the serial
+# line back to the host is slow); what comes back is the frames the daemon
+# reads or sends (input and VIPE IDs) and the markers (capture.log), a count
+# of every captured frame (capture-count) and candump's DROPCOUNT lines
+# (candump-drops).
 set -eu
 . "$VCAN_LIB"
 # Optional overrides of the settings below, for trying things by hand.
@@ -27,7 +28,7 @@ set -eu
 
 cp "$VCAN_IN/inertiad.toml" "$VCAN_IN/reference_vehicle.dbc" "$VCAN_IN/inertiad.dbc" .
 
-VCAN_CAPTURE_OPTS="-d -r 8388608" vcan_capture_start /tmp/full.log
+VCAN_CAPTURE_OPTS="-d -r 8388608" vcan_capture_start "$VCAN_WORK/full.log"
 vcan_daemon_start "$VCAN_OUT/daemon.log" run --config inertiad.toml
 canplayer -I "$VCAN_IN/drive.log" "$VCAN_IF=can0" &
 player=$!
@@ -53,7 +54,7 @@ sleep 0.25
 vcan_daemon_stop "$VCAN_OUT/status"
 vcan_capture_stop
 
-grep -c . /tmp/full.log >"$VCAN_OUT/capture-count"
-grep DROPCOUNT /tmp/full.log >"$VCAN_OUT/candump-drops" || true
-grep -E ' (200|210|300|6A[0-4]|1FFFFFFE|1FFFFFFF)#' /tmp/full.log >"$VCAN_OUT/capture.log"
+grep -c . "$VCAN_WORK/full.log" >"$VCAN_OUT/capture-count"
+grep DROPCOUNT "$VCAN_WORK/full.log" >"$VCAN_OUT/candump-drops" || true
+grep -E ' (200|210|300|6A[0-4]|1FFFFFFE|1FFFFFFF)#' "$VCAN_WORK/full.log" >"$VCAN_OUT/capture.log"
 echo "captured $(cat "$VCAN_OUT/capture-count") lines, kept $(grep -c . "$VCAN_OUT/capture.log")"

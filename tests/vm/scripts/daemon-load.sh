@@ -7,9 +7,10 @@
 # Over canplayer's run it reads the daemon's utime+stime (/proc/PID/stat),
 # the CPU time of canplayer and candump, and the guest's idle time
 # (/proc/stat); at its end VmRSS and VmHWM (/proc/PID/status): load.txt, as
-# key=value lines. The full capture stays in the guest (it is large); what
-# comes back is its line and DROPCOUNT counts (in load.txt), the DROPCOUNT
-# lines (candump-drops) and the frames of the daemon's IDs (capture.log).
+# key=value lines. The full capture stays in the scratch directory (it is
+# large: the serial line back to the host is slow); what comes back is its
+# line and DROPCOUNT counts (in load.txt), the DROPCOUNT lines
+# (candump-drops) and the frames of the daemon's IDs (capture.log).
 # Then it times `inertiad replay` of the same log (replay_seconds), which the
 # host times too: their ratio is how much slower the emulated CPU is.
 set -eu
@@ -23,7 +24,7 @@ cpu_total() { awk '/^cpu / { s = 0; for (i = 2; i <= NF; i++) s += $i; print s }
 status_kb() { awk -v k="$2:" '$1 == k { print $2 }' "/proc/$1/status"; }
 
 out=$VCAN_OUT/load.txt
-full=/tmp/full.log
+full=$VCAN_WORK/full.log
 VCAN_CAPTURE_OPTS="-d -r 8388608" vcan_capture_start "$full"
 vcan_daemon_start "$VCAN_OUT/daemon.log" run --config inertiad.toml
 pid=$VCAN_DAEMON_PID
