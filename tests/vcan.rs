@@ -416,10 +416,12 @@ const SAME_STAMPS: Tolerance = Tolerance {
 };
 
 /// An update goes out when a frame stamped at or after its instant arrives,
-/// or 20 ms after it on a silent bus; more than this late is a failure.
-/// (A stalled VM, its host busy, delays them too; beyond a period the update
-/// number would be ambiguous.)
-const MAX_LATE_US: u64 = 90_000;
+/// or 20 ms after it on a silent bus. A stalled VM (its one CPU busy with
+/// cangen and candump, or its host busy) delays them too: 113 ms once, as
+/// the flood started; more than this is a failure.
+const MAX_LATE_US: u64 = 250_000;
+/// ... but on a quiet bus most go out with the frame at their instant.
+const MAX_MEDIAN_LATE_US: u64 = 10_000;
 
 fn tmp_dir(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
@@ -677,13 +679,24 @@ fn event(events: &[(String, u64)], name: &str) -> u64 {
 /// The update number of a broadcast and how late it went out: updates are
 /// due every period from the daemon's first frame (`epoch_us`, its kernel
 /// stamp, the same in the capture), and go out at or a little after their
-/// instant.
+/// instant. The `AliveCounter` tells which one when a stall delays a
+/// broadcast past the next instant: the gateway counts every update from 0
+/// (update 1), sent or superseded.
 fn grid(b: &Broadcast, epoch_us: u64) -> (u64, u64) {
     let since = b
         .t_us
         .checked_sub(epoch_us)
         .expect("a broadcast before the first frame");
-    (since / PERIOD_US, since % PERIOD_US)
+    let mut k = since / PERIOD_US;
+    while k > 0 && (k - 1) % 16 != u64::from(b.alive) {
+        k -= 1;
+    }
+    assert!(
+        k > 0,
+        "a broadcast {since} µs after the first frame, alive {}",
+        b.alive
+    );
+    (k, since - k * PERIOD_US)
 }
 
 /// The broadcasts on the update grid: one per update, in order, none more
@@ -907,19 +920,16 @@ fn daemon_on_vcan_matches_replay_degrades_on_gaps_and_restores() {
     let last_input = got.last().unwrap().t_us;
     let bs1 = broadcasts(&cap1);
     let g1 = check_grid(&bs1, epoch);
+    assert!(
+        g1.median_late_us <= MAX_MEDIAN_LATE_US,
+        "broadcasts {} µs late (median) on a quiet bus",
+        g1.median_late_us
+    );
     let ks = &g1.ks;
     assert_eq!(
         ks[0], 1,
         "the first update is one period after the first frame"
     );
-    for (w, k) in bs1.windows(2).zip(ks.windows(2)) {
-        let step = ((k[1] - k[0]) % 16) as u8;
-        assert_eq!(
-            w[1].alive,
-            (w[0].alive + step) % 16,
-            "VIPE_Mass alive counter"
-        );
-    }
     // Every update while the frames came, then the silent bus's DEGRADED ones.
     let due = (last_input - epoch) / PERIOD_US;
     assert!(
