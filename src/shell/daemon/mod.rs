@@ -228,6 +228,9 @@ pub async fn run_daemon<B: CanBus, C: Clock, N: Notifier>(
 ) -> Report {
     let mut d = Daemon::new(loaded, gateway, bus, clock, notifier, options);
     d.start();
+    // Whether the loop has let the socket readers run since the gateway's
+    // timer update fell due.
+    let mut yielded = false;
     loop {
         let deadline = d.next_deadline();
         tokio::select! {
@@ -236,8 +239,24 @@ pub async fn run_daemon<B: CanBus, C: Clock, N: Notifier>(
                 Some(Control::Reload) => d.reload(),
                 Some(Control::Shutdown) | None => break,
             },
-            (link, result) = d.bus.recv() => d.on_receive(link, result),
-            () = tokio::time::sleep_until(deadline) => d.on_gateway_timer(),
+            (link, result) = d.bus.recv() => {
+                yielded = false;
+                d.on_receive(link, result);
+            }
+            () = tokio::time::sleep_until(deadline) => {
+                if d.gateway_timer_due() && !yielded {
+                    // A loop stalled while runnable (a busy CPU) finds the
+                    // deadline past and the channel empty while frames wait
+                    // in the sockets: let the readers run (yield_now defers
+                    // us until the runtime has polled its I/O driver) and
+                    // take what they bring before the timer's update.
+                    yielded = true;
+                    tokio::task::yield_now().await;
+                    continue;
+                }
+                yielded = false;
+                d.on_gateway_timer();
+            }
         }
         d.on_timers();
     }
@@ -719,15 +738,20 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
     /// the grace while frames stamped before the instant still wait to be
     /// read, and those belong in the update (as in replay).
     fn on_gateway_timer(&mut self) {
-        let now_wall = self.clock.now_ns();
-        if let Some(due) = self.gateway.poll_timeout() {
+        if self.gateway_timer_due() {
             let grace = u64::try_from(LATE_FRAME_GRACE.as_nanos()).unwrap_or(u64::MAX);
-            if self.time.peek(now_wall) >= due.saturating_add(grace) {
-                let t = self.time.map(now_wall.saturating_sub(grace));
-                self.gateway.handle_timeout(t);
-                self.drain_gateway();
-            }
+            let t = self.time.map(self.clock.now_ns().saturating_sub(grace));
+            self.gateway.handle_timeout(t);
+            self.drain_gateway();
         }
+    }
+
+    /// Whether an update is [`LATE_FRAME_GRACE`] past its instant.
+    fn gateway_timer_due(&self) -> bool {
+        let grace = u64::try_from(LATE_FRAME_GRACE.as_nanos()).unwrap_or(u64::MAX);
+        self.gateway
+            .poll_timeout()
+            .is_some_and(|due| self.time.peek(self.clock.now_ns()) >= due.saturating_add(grace))
     }
 
     fn on_timers(&mut self) {
