@@ -678,6 +678,22 @@ mod tests {
         assert!((roll / phi - 1.0).abs() < 0.005, "roll {roll} vs {phi}");
     }
 
+    /// The reference car with no anti-roll bars or damping, equal tracks and
+    /// the same spring and unsprung mass at every corner: the set-up in which
+    /// heave, pitch and roll decouple into quarter cars.
+    fn four_identical_undamped_corners() -> Config {
+        let mut cfg = Config::reference();
+        for axle in [&mut cfg.suspension.front, &mut cfg.suspension.rear] {
+            axle.anti_roll_bar_n_per_m = 0.0;
+            axle.damper_n_s_per_m = 0.0;
+            axle.tyre_damping_n_s_per_m = 0.0;
+        }
+        cfg.vehicle.track_rear_m = cfg.vehicle.track_front_m;
+        cfg.suspension.rear.spring_table = cfg.suspension.front.spring_table.clone();
+        cfg.vehicle.empty.unsprung_mass_rear_kg = cfg.vehicle.empty.unsprung_mass_front_kg;
+        cfg
+    }
+
     /// Quarter-car equivalence: four identical corners (front springs and
     /// unsprung masses at the rear too, equal tracks, no anti-roll bars, no
     /// damping), the sprung COG at mid-wheelbase on the centre line at
@@ -692,15 +708,7 @@ mod tests {
     /// (central-difference Jacobian).
     #[test]
     fn decoupled_modes_match_the_quarter_car_closed_form() {
-        let mut cfg = Config::reference();
-        for axle in [&mut cfg.suspension.front, &mut cfg.suspension.rear] {
-            axle.anti_roll_bar_n_per_m = 0.0;
-            axle.damper_n_s_per_m = 0.0;
-            axle.tyre_damping_n_s_per_m = 0.0;
-        }
-        cfg.vehicle.track_rear_m = cfg.vehicle.track_front_m;
-        cfg.suspension.rear.spring_table = cfg.suspension.front.spring_table.clone();
-        cfg.vehicle.empty.unsprung_mass_rear_kg = cfg.vehicle.empty.unsprung_mass_front_kg;
+        let cfg = four_identical_undamped_corners();
         let ch = Chassis::from_config(&cfg);
         let m = 1500.0;
         let body = SprungBody {
@@ -875,16 +883,8 @@ mod tests {
     /// 1 kHz; tolerance 0.5 % on the period from zero crossings over 10 s).
     #[test]
     fn rk4_free_vibration_period() {
-        let mut cfg = Config::reference();
-        for axle in [&mut cfg.suspension.front, &mut cfg.suspension.rear] {
-            axle.anti_roll_bar_n_per_m = 0.0;
-            axle.damper_n_s_per_m = 0.0;
-            axle.tyre_damping_n_s_per_m = 0.0;
-        }
-        cfg.vehicle.track_rear_m = cfg.vehicle.track_front_m;
         // Same corner spring front and rear, body at mid-wheelbase: heave is a mode.
-        cfg.suspension.rear.spring_table = cfg.suspension.front.spring_table.clone();
-        cfg.vehicle.empty.unsprung_mass_rear_kg = cfg.vehicle.empty.unsprung_mass_front_kg;
+        let cfg = four_identical_undamped_corners();
         let ch = Chassis::from_config(&cfg);
         let m = 1500.0;
         let body = SprungBody {
