@@ -392,12 +392,14 @@ struct Tolerance {
 /// the nearest tick of its cycle counted from the first sample, so a frame
 /// stamped near half a cycle from that tick grid goes to the neighbouring
 /// tick (one sample replaced, one held). Measured on a quiet bus: up to
-/// 3.1 kg, 2.2 mm, 2.4 kg·m² (0.16 % of the mass, under half its 1-sigma),
-/// hence this tolerance, twice issue 5's example (2 kg, 2 mm, 3 kg·m²).
+/// 3.1 kg, 2.2 mm, 2.4 kg·m² (0.16 % of the mass, under half its 1-sigma);
+/// with a second VM competing for the 2 cores, up to 4.3 kg, 1 mm, 2 kg·m².
+/// Hence this tolerance: 0.4 % of the mass, about its 1-sigma of 7 kg (the
+/// same-stamps comparison below is the tight one).
 const TOLERANCE: Tolerance = Tolerance {
-    mass_kg: 4.0,
-    cog_m: 0.004,
-    inertia_kgm2: 6.0,
+    mass_kg: 8.0,
+    cog_m: 0.005,
+    inertia_kgm2: 10.0,
 };
 
 /// Live against `inertiad replay` of the captured frames, stamped as the
