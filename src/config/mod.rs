@@ -467,6 +467,57 @@ pub struct EstimatorConfig {
     pub occupant_cog_height_sigma_m: f64,
     /// Estimate state settings.
     pub state: StateConfig,
+    /// Boarding ledger and belt settings (docs/seat-evidence.md); defaults
+    /// when absent.
+    #[serde(default)]
+    pub seat_evidence: SeatEvidenceConfig,
+}
+
+/// How boarding steps and belt switches are read (docs/seat-evidence.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SeatEvidenceConfig {
+    /// P(buckled | seat empty): a belt latched behind an empty seat.
+    pub belt_buckled_empty_probability: f64,
+    /// P(unbuckled | seat occupied): a passenger who does not buckle up.
+    pub belt_unbuckled_occupied_probability: f64,
+    /// Smallest load step the ledger records, kg.
+    pub step_min_kg: f64,
+    /// A corner whose 0.1 s mean departs this far from the settled load's
+    /// starts a step, m.
+    pub step_displacement_m: f64,
+    /// Settled: every corner's 0.1 s means within this band over
+    /// `step_quiet_time_s`, m.
+    pub step_quiet_band_m: f64,
+    /// How long a load must be still to be settled, s.
+    pub step_quiet_time_s: f64,
+    /// 1-sigma of a step's mass: a floor, kg, and a share of the step.
+    pub step_mass_sigma_kg: f64,
+    /// Relative part of a step's mass 1-sigma.
+    pub step_mass_sigma_rel: f64,
+    /// A settled payload within this of zero is the empty vehicle: the
+    /// ledger starts (or starts again) from every point empty, kg.
+    pub empty_payload_kg: f64,
+    /// After doors close on load changes that were each observed and
+    /// settled, VALID once the mass has been steady this long, s.
+    pub observed_hold_time_s: f64,
+}
+
+impl Default for SeatEvidenceConfig {
+    fn default() -> Self {
+        Self {
+            belt_buckled_empty_probability: 0.05,
+            belt_unbuckled_occupied_probability: 0.1,
+            step_min_kg: 8.0,
+            step_displacement_m: 0.001,
+            step_quiet_band_m: 0.0005,
+            step_quiet_time_s: 0.8,
+            step_mass_sigma_kg: 1.5,
+            step_mass_sigma_rel: 0.02,
+            empty_payload_kg: 12.0,
+            observed_hold_time_s: 1.0,
+        }
+    }
 }
 
 /// Estimate state settings (docs/design.md 3.8).

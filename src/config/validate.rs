@@ -752,6 +752,77 @@ impl UncheckedConfig {
             STANDARD_GRAVITY_MPS2,
             "a window of g or more accepts free fall",
         )?;
+        let e = &self.estimator.seat_evidence;
+        for (key, v) in [
+            (
+                "estimator.seat_evidence.belt_buckled_empty_probability",
+                e.belt_buckled_empty_probability,
+            ),
+            (
+                "estimator.seat_evidence.belt_unbuckled_occupied_probability",
+                e.belt_unbuckled_occupied_probability,
+            ),
+        ] {
+            // 0 or 1 would make a switch proof: one wrong belt and no
+            // allocation could explain it.
+            within_as(key, v, 1e-6, 0.5, "a probability above 0 and at most 0.5")?;
+        }
+        within_as(
+            "estimator.seat_evidence.step_min_kg",
+            e.step_min_kg,
+            0.5,
+            200.0,
+            "0.5 to 200 kg",
+        )?;
+        within_as(
+            "estimator.seat_evidence.step_displacement_m",
+            e.step_displacement_m,
+            1e-5,
+            0.05,
+            "a step within the suspension's travel; in m",
+        )?;
+        within_as(
+            "estimator.seat_evidence.step_quiet_band_m",
+            e.step_quiet_band_m,
+            1e-6,
+            0.05,
+            "a band within the suspension's travel; in m",
+        )?;
+        within_as(
+            "estimator.seat_evidence.step_quiet_time_s",
+            e.step_quiet_time_s,
+            0.2,
+            60.0,
+            "0.2 to 60 s",
+        )?;
+        within_as(
+            "estimator.seat_evidence.step_mass_sigma_kg",
+            e.step_mass_sigma_kg,
+            0.01,
+            100.0,
+            "0.01 to 100 kg",
+        )?;
+        within_as(
+            "estimator.seat_evidence.step_mass_sigma_rel",
+            e.step_mass_sigma_rel,
+            0.0,
+            1.0,
+            "0 to 1",
+        )?;
+        within_as(
+            "estimator.seat_evidence.empty_payload_kg",
+            e.empty_payload_kg,
+            0.0,
+            200.0,
+            "0 to 200 kg",
+        )?;
+        within_as(
+            "estimator.seat_evidence.observed_hold_time_s",
+            e.observed_hold_time_s,
+            0.0,
+            600.0,
+            "up to ten minutes",
+        )?;
         Ok(())
     }
 

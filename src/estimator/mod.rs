@@ -28,6 +28,7 @@ pub mod luggage;
 pub mod mass_properties;
 pub mod moment_balance;
 pub mod occupant;
+pub mod seat_evidence;
 pub mod vehicle_model;
 
 use crate::config::{Config, StateConfig};
@@ -36,6 +37,8 @@ use input::{InputRole, PerInput, Sample, Switches, VehicleStatus};
 use limits::{Implausible, Limits};
 use lowpass::LowPass;
 use rand_chacha::ChaCha8Rng;
+use seat_evidence::SeatEvidence;
+use seat_evidence::ledger::Ledger;
 use vehicle_model::{ModelError, Solution, VehicleModel};
 
 /// Standard gravity, m/s² (the nominal specific force at rest, and the
@@ -106,8 +109,15 @@ pub struct Estimator {
     last_update_s: Option<f64>,
     /// Learned offset of the accelerometer's vertical axis, m/s².
     vertical_bias_mps2: f64,
+    /// Per-seat evidence: the boarding ledger and the belts.
+    seat_evidence: SeatEvidence,
+    /// After doors close on changes that were each observed and settled:
+    /// VALID from this time on if the mass has been steady since the restart.
+    quick_valid_from_s: Option<f64>,
     /// Convergence restarts after load changes and closed doors.
     pub load_changes: u64,
+    /// Load steps the ledger booked.
+    pub ledger_steps: u64,
 }
 
 impl Estimator {
@@ -119,6 +129,7 @@ impl Estimator {
         // The filtered inputs are required roles: their cycle times exist.
         let cycle = |role| cycle_s[role].unwrap_or(0.01);
         let h0 = model.sprung_cog_height_m(model.empty());
+        let seat_evidence = SeatEvidence::new(config, model.allocation_points());
         Ok(Self {
             settings: config.estimator.state.clone(),
             limits: Limits::of(config),
@@ -149,7 +160,10 @@ impl Estimator {
             parked_since_s: None,
             last_update_s: None,
             vertical_bias_mps2: 0.0,
+            seat_evidence,
+            quick_valid_from_s: None,
             load_changes: 0,
+            ledger_steps: 0,
             model,
         })
     }
@@ -181,6 +195,7 @@ impl Estimator {
                     self.suspension_fast.update(t_s, compression_m);
                 }
                 self.watch_for_load_change(t_s);
+                self.watch_for_steps(t_s, compression_m, resumed);
             }
             Sample::Acceleration {
                 specific_force_mps2,
@@ -208,9 +223,20 @@ impl Estimator {
                 } else {
                     self.parked_since_s = None;
                 }
+                self.seat_evidence.doors(doors, door_open);
+                if !self.door_open && door_open {
+                    self.quick_valid_from_s = None;
+                }
                 if self.door_open && !door_open {
                     // Doors closed: whatever changed, changed; converge afresh.
+                    let observed = self.seat_evidence.observed_and_settled();
                     self.restart(t_s, StateReason::DoorOpen);
+                    if observed {
+                        // Each change was seen and settled: the fast filters
+                        // already hold the new load (docs/seat-evidence.md 4).
+                        let hold = self.seat_evidence_settings_hold_s();
+                        self.quick_valid_from_s = Some(t_s + hold);
+                    }
                 }
                 self.door_open = door_open;
                 self.doors = doors;
@@ -286,6 +312,52 @@ impl Estimator {
     /// after a gap ([`Estimator::handle_sample`]).
     pub fn interrupt(&mut self) {
         self.interrupted = PerInput::from_fn(|_| true);
+        self.seat_evidence.interrupt();
+    }
+
+    /// The boarding ledger, when seat evidence is configured (for the state
+    /// file).
+    #[must_use]
+    pub fn ledger(&self) -> Option<&Ledger> {
+        self.seat_evidence
+            .enabled()
+            .then(|| self.seat_evidence.ledger())
+    }
+
+    /// Start from a persisted ledger (docs/seat-evidence.md 3): used once the
+    /// first settled load agrees with it; one of other points is ignored.
+    pub fn restore_ledger(&mut self, ledger: Ledger) {
+        self.seat_evidence.restore(ledger);
+    }
+
+    fn seat_evidence_settings_hold_s(&self) -> f64 {
+        self.seat_evidence.observed_hold_time_s()
+    }
+
+    /// Feed the step detector while parked; anything else interrupts it.
+    fn watch_for_steps(&mut self, t_s: f64, compression_m: [f64; 4], resumed: bool) {
+        let parked = self
+            .speed_mps
+            .is_some_and(|v| v.abs() < PARKED_SPEED_MPS);
+        if !parked || resumed {
+            self.seat_evidence.interrupt();
+            if !parked {
+                return;
+            }
+        }
+        let model = &self.model;
+        let accel = self.acceleration_fast.output();
+        let bias = self.vertical_bias_mps2;
+        let (h, h_sigma) = (self.sprung_cog_height_m, self.sprung_cog_height_sigma_m);
+        let booked = self.seat_evidence.sample(t_s, compression_m, |c| {
+            let mut f = accel?;
+            f[2] -= bias;
+            let (w, _) = model.weigh(c, [0.0; 4], f, h, h_sigma).ok()?;
+            Some(model.payload(&w))
+        });
+        if let seat_evidence::Booked::Put(_) = booked {
+            self.ledger_steps += 1;
+        }
     }
 
     /// Whether a sample of `role` at `t_s` resumes a filtered input after
@@ -309,6 +381,7 @@ impl Estimator {
     /// has been steady, on samples from `t_s` on, by the cold start's rule
     /// (`settle_time_s + hold_time_s` at least).
     fn resume(&mut self, t_s: f64) {
+        self.quick_valid_from_s = None;
         self.restarted_s = Some(t_s);
         self.restart_reason = StateReason::InputResumed;
         self.load_step_since_s = None;
@@ -339,6 +412,7 @@ impl Estimator {
     }
 
     fn restart(&mut self, t_s: f64, reason: StateReason) {
+        self.quick_valid_from_s = None;
         if let Some(fast) = self.suspension_fast.output() {
             self.suspension.reset(t_s, fast);
         }
@@ -398,6 +472,15 @@ impl Estimator {
         // A stale suspension holds the last estimate: new numbers would come
         // from a frozen filter.
         if degraded != Some(StateReason::SuspensionStale) {
+            let belts = self
+                .seat_belts
+                .filter(|_| !self.stale(InputRole::SeatBelts, now_s));
+            let evidence = self.seat_evidence.point_evidence(belts);
+            // Priors that passed the configuration's checks stay valid when
+            // multiplied by evidence; were they not, the old allocator stays.
+            let _ = self
+                .model
+                .set_evidence(&evidence, &self.seat_evidence.belt_reliability());
             let compression_rate = self.suspension.rate().unwrap_or([0.0; 4]);
             match self.model.weigh(
                 compression,
@@ -443,6 +526,14 @@ impl Estimator {
             (EstimateState::Degraded, Some(r))
         } else if self.door_open {
             (EstimateState::Converging, Some(StateReason::DoorOpen))
+        } else if let Some(from) = self.quick_valid_from_s
+            && self.restarted_s.is_some_and(|t| self.steady_since(t))
+        {
+            if now_s >= from {
+                (EstimateState::Valid, None)
+            } else {
+                (EstimateState::Converging, Some(StateReason::DoorOpen))
+            }
         } else if self
             .restarted_s
             .is_some_and(|t| now_s - t < self.settings.hold_time_s + self.settings.settle_time_s)
@@ -483,6 +574,18 @@ impl Estimator {
         let sprung_share =
             s.loaded.mass_kg / (s.loaded.mass_kg - self.model.geometry().unsprung_mass_kg());
         self.sprung_cog_height_sigma_m = s.sigma.cog_z * sprung_share;
+    }
+
+    /// Every mass since `t0_s` within `steady_band_kg`.
+    fn steady_since(&self, t0_s: f64) -> bool {
+        let (lo, hi) = self
+            .recent_mass
+            .iter()
+            .filter(|(t, _)| *t >= t0_s)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(_, m)| {
+                (lo.min(m), hi.max(m))
+            });
+        hi - lo <= self.settings.steady_band_kg || lo > hi
     }
 
     /// Steady: every mass in the last `hold_time_s` within `steady_band_kg`.

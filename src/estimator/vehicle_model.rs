@@ -7,7 +7,8 @@
 //! filtering, timing or the estimate state ([`super::Estimator`]).
 
 use super::allocation::{
-    AllocationPoint, Allocator, MAX_POINTS, PayloadMeasurement, PriorComponent,
+    AllocationPoint, Allocator, BeltReliability, MAX_POINTS, PayloadMeasurement, PointEvidence,
+    PriorComponent,
 };
 use super::corner_force::SuspensionModel;
 use super::estimate::{PointNames, SeatMasses, Sigma};
@@ -85,6 +86,10 @@ pub struct VehicleModel {
     fuel_known_delta_kg: f64,
     points: Vec<AllocationPoint>,
     allocator: Allocator,
+    allocator_choice: AllocatorChoice,
+    monte_carlo_experiments: usize,
+    /// The per-point evidence the allocator was last built with.
+    evidence: [PointEvidence; MAX_POINTS],
     uncertainty: Uncertainty,
 }
 
@@ -214,6 +219,9 @@ impl VehicleModel {
             },
             points,
             allocator,
+            allocator_choice: e.allocator,
+            monte_carlo_experiments: e.monte_carlo_experiments,
+            evidence: [PointEvidence::default(); MAX_POINTS],
             uncertainty: Uncertainty {
                 corner_force_sigma_n: e.corner_force_sigma_n,
                 specific_force_sigma_mps2: e.specific_force_sigma_mps2,
@@ -398,6 +406,33 @@ impl VehicleModel {
             bodies[1 + fuel] = MassProperties::point(fuel_kg, self.fuel_tank_m);
         }
         MassProperties::combine(&bodies[..n_seats + 3])
+    }
+
+    /// Allocate with per-point evidence beside the priors (the boarding
+    /// ledger and the belts, docs/seat-evidence.md): the allocator is
+    /// rebuilt on the updated priors when the evidence changed. Without
+    /// evidence it is the allocator of the configured priors, bit for bit.
+    ///
+    /// # Errors
+    /// The updated priors are rejected (cannot happen for priors that
+    /// passed the configuration's checks; the old allocator is kept).
+    pub fn set_evidence(
+        &mut self,
+        evidence: &[PointEvidence; MAX_POINTS],
+        belts: &BeltReliability,
+    ) -> Result<(), super::allocation::AllocationError> {
+        if *evidence == self.evidence {
+            return Ok(());
+        }
+        let points = super::allocation::evidence::updated_points(&self.points, evidence, belts);
+        self.allocator = match self.allocator_choice {
+            AllocatorChoice::Exact => Allocator::exact(&points)?,
+            AllocatorChoice::MonteCarlo => {
+                Allocator::monte_carlo(&points, self.monte_carlo_experiments)?
+            }
+        };
+        self.evidence = *evidence;
+        Ok(())
     }
 
     /// One pass from a weighing to the loaded vehicle and its uncertainty.

@@ -63,6 +63,7 @@
 // masses) by point index; index loops say that more plainly than zips.
 #![allow(clippy::needless_range_loop)]
 
+pub mod evidence;
 pub mod exact;
 mod linalg;
 pub mod monte_carlo;
@@ -75,6 +76,7 @@ mod tests;
 use nalgebra::Matrix3;
 use rand_chacha::ChaCha8Rng;
 
+pub use evidence::{BeltReliability, PointEvidence};
 pub use exact::ExactAllocator;
 pub use monte_carlo::MonteCarloAllocator;
 pub use prior::{AllocationError, AllocationPoint, PriorComponent};
