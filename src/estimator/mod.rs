@@ -234,7 +234,7 @@ impl Estimator {
                     if observed {
                         // Each change was seen and settled: the fast filters
                         // already hold the new load (docs/seat-evidence.md 4).
-                        let hold = self.seat_evidence_settings_hold_s();
+                        let hold = self.seat_evidence.observed_hold_time_s();
                         self.quick_valid_from_s = Some(t_s + hold);
                     }
                 }
@@ -328,10 +328,6 @@ impl Estimator {
     /// first settled load agrees with it; one of other points is ignored.
     pub fn restore_ledger(&mut self, ledger: Ledger) {
         self.seat_evidence.restore(ledger);
-    }
-
-    fn seat_evidence_settings_hold_s(&self) -> f64 {
-        self.seat_evidence.observed_hold_time_s()
     }
 
     /// Feed the step detector while parked; anything else interrupts it.

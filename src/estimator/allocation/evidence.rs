@@ -21,7 +21,7 @@
 //! of the largest is dropped (it could not win, and a zero weight is not a
 //! prior).
 
-use super::prior::{AllocationPoint, PriorComponent};
+use super::prior::{AllocationPoint, MIN_TRUNCATION_MASS, PriorComponent};
 use crate::normal::norm_cdf;
 
 /// Components lighter than this, relative to the point's heaviest after the
@@ -113,7 +113,9 @@ pub fn updated_point(
                         let z_new = inside(post_mean, post_sigma, min_kg, max_kg);
                         // A posterior that lies wholly outside the bounds has
                         // no mass inside: the component cannot explain m̃.
-                        let ratio = if z_old > 0.0 && z_new > 0.0 {
+                        // Nor can one that keeps less of itself inside them
+                        // than a prior may (its weight carries Z' ≪ 1 anyway).
+                        let ratio = if z_old > 0.0 && z_new >= MIN_TRUNCATION_MASS {
                             libm::log(z_new) - libm::log(z_old)
                         } else {
                             f64::NEG_INFINITY
@@ -145,7 +147,7 @@ pub fn updated_point(
         .iter_mut()
         .filter_map(|(ln_w, c)| {
             let w = libm::exp(*ln_w - top);
-            (w >= MIN_RELATIVE_WEIGHT).then(|| match *c {
+            (ln_w.is_finite() && w >= MIN_RELATIVE_WEIGHT).then(|| match *c {
                 PriorComponent::Empty { .. } => PriorComponent::empty(w),
                 PriorComponent::Gaussian {
                     mean_kg,
@@ -156,7 +158,10 @@ pub fn updated_point(
                 } => PriorComponent::gaussian(w, mean_kg, sigma_kg, min_kg, max_kg),
             })
         })
-        .collect();
+        .collect::<Vec<_>>();
+    if prior.is_empty() {
+        return point.clone();
+    }
     AllocationPoint {
         name: point.name.clone(),
         x_m: point.x_m,
