@@ -228,6 +228,11 @@ impl Gateway {
         self.estimator.restore(estimate)
     }
 
+    /// Start from a persisted boarding ledger (see [`Estimator::restore_ledger`]).
+    pub fn restore_ledger(&mut self, ledger: crate::estimator::seat_evidence::ledger::Ledger) {
+        self.estimator.restore_ledger(ledger);
+    }
+
     /// An input link went down or away: frames may have been lost, so each
     /// filtered input restarts its convergence with its next sample
     /// ([`Estimator::interrupt`]).

@@ -436,7 +436,7 @@ async fn start_up_broadcasts_carry_a_restored_estimate() {
         .unwrap()
         .vehicle_hash();
     let saved = Drive::new().some_estimate();
-    persist::save(dir.path(), hash, "test", &saved).unwrap();
+    persist::save(dir.path(), hash, "test", &saved, None).unwrap();
     let bus = MemoryBus::with_interfaces(&["can0"]);
     let mut h = Harness::start(dir.path(), &config, bus).await;
     h.until(350 * MS).await;
@@ -849,7 +849,7 @@ async fn last_good_estimate_is_persisted_and_restored() {
         "at the first VALID, 4 s later and at shutdown"
     );
     let last_good = report.last_good.unwrap();
-    let Restore::Found(on_disk) = persist::load(dir.path(), hash) else {
+    let Restore::Found(on_disk, _) = persist::load(dir.path(), hash) else {
         panic!("the state file matches");
     };
     assert_eq!(*on_disk, last_good);
@@ -951,7 +951,7 @@ async fn foreign_or_corrupt_state_files_are_ignored() {
     .unwrap();
     let mut e = Drive::new().some_estimate();
     e.vehicle_mass_kg = 2222.0;
-    persist::save(dir.path(), other.vehicle_hash(), "other", &e).unwrap();
+    persist::save(dir.path(), other.vehicle_hash(), "other", &e, None).unwrap();
     assert!(matches!(
         persist::load(dir.path(), hash),
         Restore::Foreign { .. }
@@ -1000,9 +1000,9 @@ async fn implausible_state_files_are_ignored() {
     for (name, spoil) in cases {
         let mut e = Drive::new().some_estimate();
         spoil(&mut e);
-        persist::save(dir.path(), hash, "test", &e).unwrap();
+        persist::save(dir.path(), hash, "test", &e, None).unwrap();
         assert!(
-            matches!(persist::load(dir.path(), hash), Restore::Found(_)),
+            matches!(persist::load(dir.path(), hash), Restore::Found(..)),
             "{name}: the file itself is well-formed"
         );
         let mut h = Harness::start(dir.path(), &config, bus.clone()).await;
@@ -1022,7 +1022,7 @@ async fn implausible_state_files_are_ignored() {
         );
     }
     // The plausible file beside them is restored.
-    persist::save(dir.path(), hash, "test", &Drive::new().some_estimate()).unwrap();
+    persist::save(dir.path(), hash, "test", &Drive::new().some_estimate(), None).unwrap();
     let mut h = Harness::start(dir.path(), &config, bus).await;
     h.play("can0", &Drive::new().steady(0, S)).await;
     let es = h.drain();

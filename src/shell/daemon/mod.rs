@@ -467,8 +467,11 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
             Restore::Missing => {
                 info!(state_directory = %dir.display(), "no state file; starting from nothing");
             }
-            Restore::Found(e) => match self.gateway.restore(&e) {
+            Restore::Found(e, ledger) => match self.gateway.restore(&e) {
                 Ok(()) => {
+                    if let Some(l) = ledger {
+                        self.gateway.restore_ledger(l);
+                    }
                     info!(
                         vehicle_mass = e.vehicle_mass_kg,
                         cog_x = e.cog_x_m,
@@ -960,7 +963,14 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
             return;
         };
         let dir = self.state_dir();
-        match persist::save(&dir, self.hash, &self.loaded.config.vehicle.name, &e) {
+        let ledger = self.gateway.estimator().ledger();
+        match persist::save(
+            &dir,
+            self.hash,
+            &self.loaded.config.vehicle.name,
+            &e,
+            ledger,
+        ) {
             Ok(path) => {
                 self.health.persisted += 1;
                 self.dirty = false;

@@ -9,6 +9,7 @@
 //! [`Config::vehicle_hash`]: crate::config::Config::vehicle_hash
 
 use crate::estimator::estimate::Estimate;
+use crate::estimator::seat_evidence::ledger::Ledger;
 use serde::{Deserialize, Serialize};
 use std::fs::{self, File};
 use std::io::{self, Write};
@@ -31,6 +32,10 @@ pub struct StateFile {
     pub vehicle_hash: String,
     /// The estimate.
     pub estimate: Estimate,
+    /// The boarding ledger, where seat evidence is configured
+    /// (docs/seat-evidence.md 3); absent in files of earlier versions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ledger: Option<Ledger>,
 }
 
 /// The outcome of looking for a state file at start.
@@ -38,8 +43,8 @@ pub struct StateFile {
 pub enum Restore {
     /// No state file: start from nothing.
     Missing,
-    /// A matching estimate.
-    Found(Box<Estimate>),
+    /// A matching estimate, and the boarding ledger saved with it.
+    Found(Box<Estimate>, Option<Ledger>),
     /// A file that cannot be read or parsed (reported, ignored).
     Corrupt(String),
     /// A file of another vehicle configuration (reported, ignored).
@@ -109,12 +114,18 @@ pub fn load(dir: &Path, hash: u64) -> Restore {
             expected,
         };
     }
-    Restore::Found(Box::new(file.estimate))
+    Restore::Found(Box::new(file.estimate), file.ledger)
 }
 
 /// Write `estimate` atomically as the state file in `dir` (created if
 /// missing). Returns the file's path.
-pub fn save(dir: &Path, hash: u64, vehicle: &str, estimate: &Estimate) -> io::Result<PathBuf> {
+pub fn save(
+    dir: &Path,
+    hash: u64,
+    vehicle: &str,
+    estimate: &Estimate,
+    ledger: Option<&Ledger>,
+) -> io::Result<PathBuf> {
     fs::create_dir_all(dir)?;
     let path = path_in(dir);
     let temp = dir.join(format!("{STATE_FILE}.tmp"));
@@ -123,6 +134,7 @@ pub fn save(dir: &Path, hash: u64, vehicle: &str, estimate: &Estimate) -> io::Re
         vehicle: vehicle.to_owned(),
         vehicle_hash: tag(hash),
         estimate: estimate.clone(),
+        ledger: ledger.cloned(),
     };
     let mut text = serde_json::to_vec_pretty(&file).map_err(io::Error::other)?;
     text.push(b'\n');
