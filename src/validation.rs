@@ -138,6 +138,9 @@ pub struct ScenarioResult {
     pub converged_after_s: Option<f64>,
     /// Estimates published.
     pub estimates: usize,
+    /// Per allocation point of the last estimate: name, estimated and true
+    /// mass, kg.
+    pub seats: Vec<(String, f64, f64)>,
 }
 
 /// Why a scenario could not be run.
@@ -193,7 +196,13 @@ pub fn run_scenario(
         key: "duration_s".into(),
         reason: "the drive produced no estimate".into(),
     })?;
-    let errors = Errors::of(&last, truth.at(rel_t(&last)), &config.vehicle);
+    let at_end = truth.at(rel_t(&last));
+    let errors = Errors::of(&last, at_end, &config.vehicle);
+    let seats = last
+        .seats
+        .iter()
+        .map(|(name, est)| (name.to_owned(), est, at_end.seats.get(name).unwrap_or(0.0)))
+        .collect();
     // Convergence: from the start of the load phase in force at the end.
     let phase_start = truth.phases.last().map_or(0.0, |p| p.t_start);
     let good = |e: &Estimate| {
@@ -212,5 +221,6 @@ pub fn run_scenario(
         errors,
         converged_after_s,
         estimates: series.len(),
+        seats,
     })
 }

@@ -139,6 +139,44 @@ fn tidy(p: &Path) -> String {
     s.trim_end_matches('/').to_owned()
 }
 
+/// Per scenario and allocator: each point's estimated mass beside its truth.
+fn seat_table(out: &mut String, results: &[ScenarioResult], list: &[(PathBuf, Scenario)]) {
+    let Some(names) = results.first().map(|r| r.seats.iter().map(|s| s.0.clone()).collect::<Vec<_>>()) else {
+        return;
+    };
+    let _ = writeln!(
+        out,
+        "\nMass at each allocation point, kg: estimate / truth (last estimate; the largest \
+         miss in the last column).\n"
+    );
+    let _ = writeln!(out, "| scenario | allocator | {} | worst kg |", names.join(" | "));
+    let _ = writeln!(out, "|---|---|{}---|", "---|".repeat(names.len()));
+    for (_, scenario) in list {
+        for r in results.iter().filter(|r| r.name == scenario.name) {
+            let alloc = match r.allocator {
+                AllocatorChoice::Exact => "exact",
+                AllocatorChoice::MonteCarlo => "mc",
+            };
+            let cells: Vec<String> = r
+                .seats
+                .iter()
+                .map(|(_, est, truth)| format!("{est:.1} / {truth:.1}"))
+                .collect();
+            let worst = r
+                .seats
+                .iter()
+                .map(|(_, est, truth)| (est - truth).abs())
+                .fold(0.0, f64::max);
+            let _ = writeln!(
+                out,
+                "| {} | {alloc} | {} | {worst:.1} |",
+                scenario.name,
+                cells.join(" | ")
+            );
+        }
+    }
+}
+
 fn cell(abs: f64, rel: f64, prec: usize) -> String {
     format!("{abs:+.prec$} ({rel:+.2} %)")
 }
@@ -222,6 +260,7 @@ pub fn markdown(
             );
         }
     }
+    seat_table(&mut out, results, list);
     let _ = writeln!(out, "\nScenario descriptions:\n");
     for (path, s) in list {
         let _ = writeln!(
