@@ -19,6 +19,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use inertiad::config::{AllocatorChoice, Config};
 use inertiad::estimator::Estimator;
 use inertiad::estimator::input::Sample;
+use inertiad::sim::{Scenario, Simulation};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use std::hint::black_box;
@@ -54,6 +55,57 @@ fn settled(allocator: AllocatorChoice, experiments: usize) -> (Estimator, f64) {
     (est, t)
 }
 
+/// Three adults board one after another while the car stands (the
+/// simulator's boarding, through the reference configuration's doors and
+/// belts), then the car stands on: the ledger holds three records and the
+/// belts report, so every update allocates with evidence.
+const BOARDING: &str = r#"
+name = "bench_boarding"
+seed = 901
+duration_s = 40.0
+[road]
+class = "smooth"
+[[speed]]
+kind = "standstill"
+duration_s = 40.0
+[[load_change]]
+door_opens_s = 5.0
+door_closes_s = 11.0
+[load_change.board.driver]
+mass_kg = 70.0
+stature_m = 1.75
+sex = "male"
+[[load_change]]
+door_opens_s = 14.0
+door_closes_s = 20.0
+[load_change.board.front_passenger]
+mass_kg = 70.0
+stature_m = 1.70
+sex = "female"
+[[load_change]]
+door_opens_s = 23.0
+door_closes_s = 29.0
+[load_change.board.rear_left]
+mass_kg = 70.0
+stature_m = 1.78
+sex = "male"
+"#;
+
+fn boarded() -> (Estimator, f64) {
+    let config = Config::reference();
+    let scenario = Scenario::from_toml_str(BOARDING, "bench_boarding").expect("scenario parses");
+    let sim = Simulation::new(&config, &scenario).expect("scenario simulates");
+    let mut est =
+        Estimator::new(&config, ChaCha8Rng::seed_from_u64(1)).expect("reference config builds");
+    let mut t = 0.0;
+    for r in sim.run(0) {
+        t = r.t_ns as f64 * 1e-9;
+        est.handle_sample(t, r.value.sample);
+    }
+    assert_eq!(est.ledger_steps, 3, "the three boardings are booked");
+    (est, t)
+}
+
 fn update(c: &mut Criterion) {
     let mut group = c.benchmark_group("estimator_update");
     for (name, allocator, n) in [
@@ -64,6 +116,10 @@ fn update(c: &mut Criterion) {
         let (mut est, t) = settled(allocator, n);
         group.bench_function(name, |b| b.iter(|| black_box(est.update(black_box(t)))));
     }
+    let (mut est, t) = boarded();
+    group.bench_function("exact_with_ledger", |b| {
+        b.iter(|| black_box(est.update(black_box(t))))
+    });
     group.finish();
 }
 
