@@ -1022,7 +1022,14 @@ async fn implausible_state_files_are_ignored() {
         );
     }
     // The plausible file beside them is restored.
-    persist::save(dir.path(), hash, "test", &Drive::new().some_estimate(), None).unwrap();
+    persist::save(
+        dir.path(),
+        hash,
+        "test",
+        &Drive::new().some_estimate(),
+        None,
+    )
+    .unwrap();
     let mut h = Harness::start(dir.path(), &config, bus).await;
     h.play("can0", &Drive::new().steady(0, S)).await;
     let es = h.drain();

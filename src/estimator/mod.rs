@@ -332,9 +332,7 @@ impl Estimator {
 
     /// Feed the step detector while parked; anything else interrupts it.
     fn watch_for_steps(&mut self, t_s: f64, compression_m: [f64; 4], resumed: bool) {
-        let parked = self
-            .speed_mps
-            .is_some_and(|v| v.abs() < PARKED_SPEED_MPS);
+        let parked = self.speed_mps.is_some_and(|v| v.abs() < PARKED_SPEED_MPS);
         if !parked || resumed {
             self.seat_evidence.interrupt();
             if !parked {

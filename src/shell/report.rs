@@ -141,7 +141,10 @@ fn tidy(p: &Path) -> String {
 
 /// Per scenario and allocator: each point's estimated mass beside its truth.
 fn seat_table(out: &mut String, results: &[ScenarioResult], list: &[(PathBuf, Scenario)]) {
-    let Some(names) = results.first().map(|r| r.seats.iter().map(|s| s.0.clone()).collect::<Vec<_>>()) else {
+    let Some(names) = results
+        .first()
+        .map(|r| r.seats.iter().map(|s| s.0.clone()).collect::<Vec<_>>())
+    else {
         return;
     };
     let _ = writeln!(
@@ -149,7 +152,11 @@ fn seat_table(out: &mut String, results: &[ScenarioResult], list: &[(PathBuf, Sc
         "\nMass at each allocation point, kg: estimate / truth (last estimate; the largest \
          miss in the last column).\n"
     );
-    let _ = writeln!(out, "| scenario | allocator | {} | worst kg |", names.join(" | "));
+    let _ = writeln!(
+        out,
+        "| scenario | allocator | {} | worst kg |",
+        names.join(" | ")
+    );
     let _ = writeln!(out, "|---|---|{}---|", "---|".repeat(names.len()));
     for (_, scenario) in list {
         for r in results.iter().filter(|r| r.name == scenario.name) {

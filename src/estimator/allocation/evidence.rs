@@ -90,9 +90,7 @@ pub fn updated_point(
         .iter()
         .map(|c| match *c {
             PriorComponent::Empty { weight } => {
-                let ledger = evidence
-                    .mass
-                    .map_or(0.0, |(m, v)| ln_normal_pdf(m, 0.0, v));
+                let ledger = evidence.mass.map_or(0.0, |(m, v)| ln_normal_pdf(m, 0.0, v));
                 (libm::log(weight) + ledger + belt_ln(false), *c)
             }
             PriorComponent::Gaussian {
@@ -224,7 +222,11 @@ mod tests {
         let raw = [0.6 * 0.05, 0.1 * 0.9, 0.3 * 0.9];
         let total: f64 = raw.iter().sum();
         for (got, want) in w.iter().zip(raw) {
-            assert!((got - want / total).abs() < 1e-12, "{got} vs {}", want / total);
+            assert!(
+                (got - want / total).abs() < 1e-12,
+                "{got} vs {}",
+                want / total
+            );
         }
     }
 
@@ -272,9 +274,10 @@ mod tests {
         };
         let (cm, cs) = post(25.0, 8.0);
         let (am, as_) = post(78.0, 14.0);
-        let child = 0.1 * pdf(30.0, 25.0, 64.0 + 9.0) * z(cm, cs, 9.0, 50.0) / z(25.0, 8.0, 9.0, 50.0);
-        let adult =
-            0.3 * pdf(30.0, 78.0, 196.0 + 9.0) * z(am, as_, 40.0, 160.0) / z(78.0, 14.0, 40.0, 160.0);
+        let child =
+            0.1 * pdf(30.0, 25.0, 64.0 + 9.0) * z(cm, cs, 9.0, 50.0) / z(25.0, 8.0, 9.0, 50.0);
+        let adult = 0.3 * pdf(30.0, 78.0, 196.0 + 9.0) * z(am, as_, 40.0, 160.0)
+            / z(78.0, 14.0, 40.0, 160.0);
         let empty = 0.6 * pdf(30.0, 0.0, 9.0);
         let w: Vec<f64> = p.prior.iter().map(PriorComponent::weight).collect();
         // Empty is below the cut; child and adult keep their ratio.
@@ -286,6 +289,9 @@ mod tests {
     /// No evidence leaves the point untouched, bit for bit.
     #[test]
     fn no_evidence_changes_nothing() {
-        assert_eq!(updated_point(&seat(), &PointEvidence::default(), &BELTS), seat());
+        assert_eq!(
+            updated_point(&seat(), &PointEvidence::default(), &BELTS),
+            seat()
+        );
     }
 }

@@ -221,7 +221,8 @@ fn fit(
     let r = &bv - &am * &m;
     let chi2 = (r.transpose() * &ci * &r)[(0, 0)];
     let vars = (0..k).map(|j| inv[(j, j)].max(0.0)).collect();
-    chi2.is_finite().then(|| (m.iter().copied().collect(), vars, chi2))
+    chi2.is_finite()
+        .then(|| (m.iter().copied().collect(), vars, chi2))
 }
 
 #[cfg(test)]
@@ -288,7 +289,10 @@ mod tests {
             panic!("booked");
         };
         assert_eq!(put.len(), 2);
-        assert!((put[0].1 - 80.0).abs() < 1e-6 && (put[1].1 - 65.0).abs() < 1e-6, "{put:?}");
+        assert!(
+            (put[0].1 - 80.0).abs() < 1e-6 && (put[1].1 - 65.0).abs() < 1e-6,
+            "{put:?}"
+        );
     }
 
     /// Someone leaves the rear right: the mass comes off that point, which
@@ -318,7 +322,10 @@ mod tests {
     fn small_steps_are_ignored() {
         let mut l = Ledger::empty(6, 0b11_1111, 1.0);
         let s = step(&[(5, 5.0)]);
-        assert_eq!(l.book(&s, &cov(&s), 0b10_0000, &A, 8.0), Attribution::Ignored);
+        assert_eq!(
+            l.book(&s, &cov(&s), 0b10_0000, &A, 8.0),
+            Attribution::Ignored
+        );
         assert_eq!(l.total().0, 0.0);
     }
 }

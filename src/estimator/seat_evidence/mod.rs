@@ -12,7 +12,9 @@ pub mod ledger;
 pub mod steps;
 
 use crate::config::{Config, FUEL, FuelMode, SeatEvidenceConfig};
-use crate::estimator::allocation::{BeltReliability, MAX_POINTS, PayloadMeasurement, PointEvidence};
+use crate::estimator::allocation::{
+    BeltReliability, MAX_POINTS, PayloadMeasurement, PointEvidence,
+};
 use crate::estimator::input::Switches;
 use ledger::{Attribution, Ledger, step_covariance};
 use steps::{StepDetector, StepEvent, StepSettings};

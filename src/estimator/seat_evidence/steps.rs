@@ -183,10 +183,7 @@ impl StepDetector {
         if (0..4).any(|k| hi[k] - lo[k] > self.settings.quiet_band_m) {
             return None;
         }
-        #[expect(
-            clippy::cast_precision_loss,
-            reason = "a few hundred blocks at most"
-        )]
+        #[expect(clippy::cast_precision_loss, reason = "a few hundred blocks at most")]
         let n = self.blocks.len() as f64;
         Some(sum.map(|s| s / n))
     }
@@ -234,7 +231,8 @@ mod tests {
             let mut c = [0.020, 0.021, 0.018, 0.019];
             if t >= 2.0 {
                 let s = t - 2.0;
-                c[0] += 0.010 + 0.004 * (-3.0 * s).exp() * (2.0 * std::f64::consts::PI * 1.6 * s).cos();
+                c[0] +=
+                    0.010 + 0.004 * (-3.0 * s).exp() * (2.0 * std::f64::consts::PI * 1.6 * s).cos();
             }
             c
         };
@@ -258,7 +256,11 @@ mod tests {
         let StepEvent::Step { before_m, after_m } = step else {
             unreachable!()
         };
-        assert!((after_m[0] - before_m[0] - 0.010).abs() < 1e-4, "{:?}", after_m);
+        assert!(
+            (after_m[0] - before_m[0] - 0.010).abs() < 1e-4,
+            "{:?}",
+            after_m
+        );
         for k in 1..4 {
             assert!((after_m[k] - before_m[k]).abs() < 1e-12);
         }
@@ -281,7 +283,10 @@ mod tests {
         feed(&mut d, 0.0, 2.0, |_| [0.02; 4]);
         d.reset();
         let events = feed(&mut d, 2.0, 4.0, |_| [0.03; 4]);
-        assert!(matches!(events[0].1, StepEvent::Settled { .. }), "{events:?}");
+        assert!(
+            matches!(events[0].1, StepEvent::Settled { .. }),
+            "{events:?}"
+        );
         assert_eq!(events.len(), 1);
     }
 }
