@@ -118,7 +118,7 @@ fn update(c: &mut Criterion) {
     }
     let (mut est, t) = boarded();
     group.bench_function("exact_with_ledger", |b| {
-        b.iter(|| black_box(est.update(black_box(t))))
+        b.iter(|| black_box(est.update(black_box(t))));
     });
     group.finish();
 }

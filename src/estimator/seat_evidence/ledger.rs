@@ -149,7 +149,7 @@ impl Ledger {
         let points: Vec<usize> = (0..a.len().min(MAX_POINTS))
             .filter(|i| candidates >> i & 1 == 1)
             .collect();
-        let mut best: Option<(f64, Vec<(usize, f64)>, Vec<f64>)> = None;
+        let mut best: Option<Fit> = None;
         // Every subset of 1..=MAX_POINTS_PER_STEP candidates, smallest first
         // (ties keep the smaller set and the lower indices).
         for mask in 1_u32..(1 << points.len()) {
@@ -170,21 +170,24 @@ impl Ledger {
                 m * dm > 0.0
                     && m.abs() >= 0.5 * min_step_kg
                     && (dm > 0.0
-                        || self.records.get(i).copied().flatten().is_none_or(|r| {
-                            -m <= r.mass_kg + 3.0 * (r.var_kg2 + 0.0).sqrt().max(2.0)
-                        }))
+                        || self
+                            .records
+                            .get(i)
+                            .copied()
+                            .flatten()
+                            .is_none_or(|r| -m <= r.mass_kg + 3.0 * r.var_kg2.sqrt().max(2.0)))
             });
             if !plausible {
                 continue;
             }
             #[expect(clippy::cast_precision_loss, reason = "at most 3")]
             let score = chi2 + PER_POINT_PENALTY * k as f64;
-            if best.as_ref().is_none_or(|(s, _, _)| score < *s) {
+            if best.as_ref().is_none_or(|b| score < b.score) {
                 let put = set.iter().copied().zip(masses).collect();
-                best = Some((score, put, vars));
+                best = Some(Fit { score, put, vars });
             }
         }
-        let Some((_, put, vars)) = best else {
+        let Some(Fit { put, vars, .. }) = best else {
             return Attribution::Unexplained;
         };
         for (&(i, m), v) in put.iter().zip(&vars) {
@@ -201,6 +204,13 @@ impl Ledger {
         }
         Attribution::Put(put)
     }
+}
+
+/// The best set so far: its score, the parts (point, kg) and their variances.
+struct Fit {
+    score: f64,
+    put: Vec<(usize, f64)>,
+    vars: Vec<f64>,
 }
 
 /// Weighted least squares of `b` on the columns of `set`: masses, their

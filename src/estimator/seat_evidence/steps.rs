@@ -258,8 +258,7 @@ mod tests {
         };
         assert!(
             (after_m[0] - before_m[0] - 0.010).abs() < 1e-4,
-            "{:?}",
-            after_m
+            "{after_m:?}"
         );
         for k in 1..4 {
             assert!((after_m[k] - before_m[k]).abs() < 1e-12);
