@@ -1434,3 +1434,27 @@ async fn messages_with_many_signals_run_as_the_reference_dbcs() {
     assert!(!runs[0].is_empty());
     assert_eq!(runs[0], runs[1]);
 }
+
+/// The boarding ledger travels in the state file beside the estimate, and
+/// a file of an earlier version, without one, still loads.
+#[test]
+fn the_state_file_keeps_the_boarding_ledger() {
+    use inertiad::estimator::seat_evidence::ledger::{Ledger, Record};
+    let dir = tempfile::tempdir().unwrap();
+    let e = Drive::new().some_estimate();
+    let mut ledger = Ledger::unknown(6);
+    ledger.records[0] = Some(Record {
+        mass_kg: 81.5,
+        var_kg2: 3.25,
+    });
+    persist::save(dir.path(), 7, "test", &e, Some(&ledger)).unwrap();
+    let Restore::Found(back, Some(l)) = persist::load(dir.path(), 7) else {
+        panic!("the estimate and its ledger are found");
+    };
+    assert_eq!(*back, e);
+    assert_eq!(l, ledger);
+    persist::save(dir.path(), 7, "test", &e, None).unwrap();
+    let text = std::fs::read_to_string(persist::path_in(dir.path())).unwrap();
+    assert!(!text.contains("ledger"), "no ledger, no key: {text}");
+    assert!(matches!(persist::load(dir.path(), 7), Restore::Found(_, None)));
+}
