@@ -1456,5 +1456,67 @@ fn the_state_file_keeps_the_boarding_ledger() {
     persist::save(dir.path(), 7, "test", &e, None).unwrap();
     let text = std::fs::read_to_string(persist::path_in(dir.path())).unwrap();
     assert!(!text.contains("ledger"), "no ledger, no key: {text}");
-    assert!(matches!(persist::load(dir.path(), 7), Restore::Found(_, None)));
+    assert!(matches!(
+        persist::load(dir.path(), 7),
+        Restore::Found(_, None)
+    ));
+}
+
+/// A log writer into a shared buffer, for the lines a test expects.
+#[derive(Clone, Default)]
+struct Lines(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+
+impl std::io::Write for Lines {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().unwrap().extend_from_slice(buf);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Broadcasts the interface refuses for good (EINVAL: an FD frame on a
+/// classic interface) are all counted, but logged once per 10 s with the
+/// number refused since: 2 s of refusals (100 frames) give one line, and
+/// the line 10 s later counts the 549 refused between.
+#[tokio::test(start_paused = true)]
+async fn refused_broadcasts_are_counted_and_logged_at_most_every_ten_seconds() {
+    let lines = Lines::default();
+    let writer = lines.clone();
+    let subscriber = tracing_subscriber::fmt()
+        .with_writer(move || writer.clone())
+        .with_ansi(false)
+        .finish();
+    let _guard = tracing::subscriber::set_default(subscriber);
+    let dir = tempfile::tempdir().unwrap();
+    let bus = MemoryBus::with_interfaces(&["can0", "can1"]);
+    let h = Harness::start(
+        dir.path(),
+        &config_text(dir.path(), &["can0"], "can1", &[]),
+        bus,
+    )
+    .await;
+    h.bus.fail_sends(100_000, libc::EINVAL);
+    let mut drive = Drive::new();
+    h.play("can0", &drive.steady(0, 2 * S)).await;
+    let count = |lines: &Lines| {
+        let text = String::from_utf8(lines.0.lock().unwrap().clone()).unwrap();
+        text.lines()
+            .filter(|l| l.contains("cannot send"))
+            .map(str::to_owned)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(count(&lines).len(), 1, "{:?}", count(&lines));
+    h.play("can0", &drive.steady(2 * S, 12 * S)).await;
+    let seen = count(&lines);
+    assert_eq!(seen.len(), 2, "{seen:?}");
+    let (report, _) = h.stop().await;
+    assert_eq!(report.health.tx_sent, 0);
+    assert_eq!(report.health.tx_dropped, report.health.tx_dropped.max(550));
+    assert!(
+        seen[1].contains("refused_since_last_warning="),
+        "{}",
+        seen[1]
+    );
 }

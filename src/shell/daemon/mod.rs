@@ -78,6 +78,10 @@ pub const LATE_FRAME_GRACE: Duration = Duration::from_millis(20);
 pub const SEND_RETRIES: u32 = 3;
 /// Delay between those retries.
 pub const SEND_RETRY_DELAY: Duration = Duration::from_millis(5);
+
+/// At most one "cannot send" line per this interval; the others are counted
+/// in `tx_dropped` and in the next line's `refused_since_last_warning`.
+const SEND_WARNING_INTERVAL: Duration = Duration::from_secs(10);
 /// Delay between attempts to open a socket on a kernel without CAN support
 /// (`EAFNOSUPPORT`): loading the modules is the only fix, so there is no
 /// point in the reopen backoff's sub-second retries.
@@ -337,6 +341,10 @@ struct Daemon<B, C, N> {
     slots: Vec<Slot>,
     pending: VecDeque<Pending>,
     retry_at: Option<Instant>,
+    /// When a refused broadcast was last logged, and how many were refused
+    /// since without a line (one line per [`SEND_WARNING_INTERVAL`]: an FD
+    /// frame on a classic interface is refused 50 times a second).
+    send_warned: Option<(Instant, u64)>,
     health: Health,
     retired: Counters,
     time: TimeBase,
@@ -421,6 +429,7 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
             gateway,
             pending: VecDeque::new(),
             retry_at: None,
+            send_warned: None,
             health: Health::default(),
             retired: Counters::default(),
             time: TimeBase::default(),
@@ -811,7 +820,20 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
                     }
                     Fault::Other => {
                         self.health.tx_dropped += 1;
-                        warn!(id = head.frame.id, error = %e, "cannot send; frame dropped");
+                        let now = Instant::now();
+                        match &mut self.send_warned {
+                            Some((at, quiet)) if now < *at + SEND_WARNING_INTERVAL => *quiet += 1,
+                            _ => {
+                                let since = self.send_warned.map_or(0, |(_, q)| q);
+                                warn!(
+                                    id = head.frame.id,
+                                    error = %e,
+                                    refused_since_last_warning = since,
+                                    "cannot send; frame dropped"
+                                );
+                                self.send_warned = Some((now, 0));
+                            }
+                        }
                         self.pending.pop_front();
                     }
                 },
