@@ -45,12 +45,13 @@ use crate::config::Config;
 use crate::estimator::input::{
     InputRole, PerInput, Sample, SensorReading, Switches, VehicleStatus,
 };
+use crate::estimator::mass_properties::MassProperties;
 use crate::frame::Timestamped;
 use crate::normal::Ziggurat;
-use manoeuvre::{Manoeuvre, road_specific_force};
-use ride_model::{Chassis, HEAVE, PITCH, ROLL, RideInputs, RideState, SprungBody};
+use manoeuvre::{Manoeuvre, STANDARD_GRAVITY_MPS2, road_specific_force};
+use ride_model::{BodyLoad, Chassis, HEAVE, PITCH, ROLL, RideInputs, RideState, SprungBody};
 use road::{Components, RoadProfile, Track};
-use scenario::RoadClass;
+use scenario::{Belt, LoadChange, RoadClass};
 pub use scenario::{Scenario, ScenarioError};
 use sensors::{SIMULATED, STEP_NS, SensorSettings};
 use truth::{Loading, Truth, TruthPhase};
@@ -93,8 +94,178 @@ fn rng_for(seed: u64, stream: Stream) -> ChaCha8Rng {
 #[derive(Debug, Clone, PartialEq)]
 struct Phase {
     body: SprungBody,
-    /// Transfer window from the previous phase's body, s.
-    transfer_s: Option<(f64, f64)>,
+    /// How the load got there from the previous phase's.
+    transfer: Option<Transfer>,
+}
+
+/// A load change's climb window: what stays put and what moves.
+#[derive(Debug, Clone, PartialEq)]
+struct Transfer {
+    /// The climb window, s.
+    window_s: (f64, f64),
+    /// The sprung body less everything that moves (what both phases share).
+    staying: MassProperties,
+    movers: Vec<Mover>,
+}
+
+/// How a person climbs in or out; luggage is lifted over the tailgate sill.
+///
+/// In "boarding time" τ ∈ [0, 1] over the mover's window (a person leaving
+/// runs it backwards): the weight the body carries rises from nothing to the
+/// whole person while it bears on the sill (w = smoothstep(τ/0.4)), then it
+/// moves from the sill to the seat (smoothstep((τ − 0.3)/0.5)); from the
+/// moment the person swings in (τ = 0.3, or 0.2 of the window getting up to
+/// leave) they push on the body with a decaying oscillation, A·m·g·sin(2πf·s)
+/// ·e^(−s/τ_d), s the time since, tapered to nothing at the window's end.
+/// The suspension rocks with the sill load and bounces with the push, and
+/// the body goes on bouncing after the window on its own springs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Climb {
+    /// Weight fully on the body at this τ.
+    weight_until: f64,
+    /// The move from the sill to the place starts and ends at these τ.
+    move_from: f64,
+    move_until: f64,
+    /// Push amplitude, fraction of the mover's weight.
+    push: f64,
+}
+
+const PERSON_CLIMB: Climb = Climb {
+    weight_until: 0.4,
+    move_from: 0.3,
+    move_until: 0.8,
+    // Someone dropping into a seat pushes about a quarter of their weight
+    // (its first peak is some 22 % after the decay and taper).
+    push: 0.3,
+};
+const LUGGAGE_CLIMB: Climb = Climb {
+    weight_until: 0.3,
+    move_from: 0.3,
+    move_until: 0.9,
+    // A case set down and slid in: a small thud, no bounce to speak of.
+    push: 0.05,
+};
+/// Frequency of the push oscillation, Hz (a person settling into a seat).
+const PUSH_FREQUENCY_HZ: f64 = 1.8;
+/// Its decay time, s.
+const PUSH_DECAY_S: f64 = 0.5;
+/// The door sill below the seat's H-point, m (assumed).
+const SILL_BELOW_H_POINT_M: f64 = 0.15;
+
+fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+/// A person or a piece of luggage moved by a load change.
+#[derive(Debug, Clone, PartialEq)]
+struct Mover {
+    /// At its place (seat or compartment), sprung, ISO frame.
+    body: MassProperties,
+    /// Where its weight first bears on the body (boarding) or last leaves
+    /// it: the door sill beside the seat, the tailgate sill.
+    entry_m: Vector3<f64>,
+    boarding: bool,
+    climb: Climb,
+    /// Its part of the climb window, s.
+    window_s: (f64, f64),
+}
+
+impl Mover {
+    /// The share of its weight on the body, where it bears and the push
+    /// (downward, N) at `t_s`; `None` outside its window.
+    fn at(&self, t_s: f64) -> Option<(f64, Vector3<f64>, f64)> {
+        let (a, b) = self.window_s;
+        if t_s <= a || t_s >= b {
+            return None;
+        }
+        let u = (t_s - a) / (b - a);
+        let tau = if self.boarding { u } else { 1.0 - u };
+        let c = &self.climb;
+        let w = smoothstep(tau / c.weight_until);
+        let m = smoothstep((tau - c.move_from) / (c.move_until - c.move_from));
+        let point = self.entry_m + m * (self.body.cog_m - self.entry_m);
+        // Getting in, the push starts as the person swings in from the
+        // sill; getting out, as they rise from the seat.
+        let start = if self.boarding {
+            a + c.move_from * (b - a)
+        } else {
+            a + (1.0 - c.move_until) * (b - a)
+        };
+        let push = if t_s > start {
+            let s = t_s - start;
+            let taper = 1.0 - (s / (b - start)).powi(2);
+            c.push
+                * self.body.mass_kg
+                * STANDARD_GRAVITY_MPS2
+                * libm::sin(2.0 * std::f64::consts::PI * PUSH_FREQUENCY_HZ * s)
+                * libm::exp(-s / PUSH_DECAY_S)
+                * taper
+        } else {
+            0.0
+        };
+        Some((w, point, push))
+    }
+}
+
+impl Transfer {
+    /// The sprung body at `t_s` within the window: what stays plus each
+    /// mover's carried share at the point where it bears, with its own
+    /// inertia scaled alike; outside its own window a mover is at its place
+    /// (boarding: once in) or gone.
+    fn body_at(&self, t_s: f64) -> SprungBody {
+        let mut parts = vec![self.staying];
+        for m in &self.movers {
+            match m.at(t_s) {
+                Some((w, point, _)) => parts.push(MassProperties {
+                    mass_kg: w * m.body.mass_kg,
+                    cog_m: point,
+                    inertia_kgm2: w * m.body.inertia_kgm2,
+                }),
+                None => {
+                    let there = if m.boarding {
+                        t_s >= m.window_s.1
+                    } else {
+                        t_s <= m.window_s.0
+                    };
+                    if there {
+                        parts.push(m.body);
+                    }
+                }
+            }
+        }
+        sprung_body(&MassProperties::combine(&parts))
+    }
+
+    fn load_at(&self, t_s: f64) -> BodyLoad {
+        let mut load = BodyLoad::default();
+        for m in &self.movers {
+            if let Some((_, point, push)) = m.at(t_s)
+                && push != 0.0
+            {
+                load.add(push, point.x, point.y);
+            }
+        }
+        load
+    }
+}
+
+fn sprung_body(s: &MassProperties) -> SprungBody {
+    SprungBody {
+        mass_kg: s.mass_kg,
+        cog_m: s.cog_m,
+        ixx_kgm2: s.inertia_kgm2[(0, 0)],
+        iyy_kgm2: s.inertia_kgm2[(1, 1)],
+    }
+}
+
+/// A load change's doors: open from `open_s` to `close_s`, the switches
+/// shown (indices into `can.vehicle_status.doors`; `None`: all of them).
+#[derive(Debug, Clone, PartialEq)]
+struct DoorUse {
+    open_s: f64,
+    close_s: f64,
+    switches: Option<Vec<usize>>,
 }
 
 /// One scenario on one vehicle, ready to run.
@@ -106,7 +277,7 @@ pub struct Simulation {
     manoeuvre: Manoeuvre,
     road: RoadProfile,
     phases: Vec<Phase>,
-    doors_s: Vec<(f64, f64)>,
+    doors: Vec<DoorUse>,
     truth: Truth,
     sensors: SensorSettings,
     imu_point_m: Vector3<f64>,
@@ -116,6 +287,9 @@ pub struct Simulation {
     normal: Ziggurat,
     /// How many per-door switches the configuration maps.
     door_count: usize,
+    /// Each mapped belt's buckle over the drive, in the configuration's
+    /// order: (from s, latched), in time order, the first from 0.
+    belts: Vec<Vec<(f64, bool)>>,
 }
 
 impl Simulation {
@@ -141,37 +315,35 @@ impl Simulation {
 
         let mut phases = Vec::new();
         let mut truth_phases = Vec::new();
-        let mut doors_s = Vec::new();
+        let mut doors = Vec::new();
         for k in 0..=scenario.load_change.len() {
             let (occupants, luggage) = scenario.load_after(k.checked_sub(1));
             let loading = Loading::compose(config, &occupants, &luggage, scenario.fuel_level_l)?;
-            let s = &loading.sprung;
-            let body = SprungBody {
-                mass_kg: s.mass_kg,
-                cog_m: s.cog_m,
-                ixx_kgm2: s.inertia_kgm2[(0, 0)],
-                iyy_kgm2: s.inertia_kgm2[(1, 1)],
-            };
-            let (transfer_s, t_start, t_door_open) = match k.checked_sub(1) {
+            let body = sprung_body(&loading.sprung);
+            let (transfer, t_start, t_door_open) = match k.checked_sub(1) {
                 None => (None, 0.0, None),
                 Some(i) => {
                     let c = &scenario.load_change[i];
-                    let d = c.door_closes_s - c.door_opens_s;
-                    doors_s.push((c.door_opens_s, c.door_closes_s));
+                    doors.push(DoorUse {
+                        open_s: c.door_opens_s,
+                        close_s: c.door_closes_s,
+                        switches: door_switches(config, c, i)?,
+                    });
                     (
-                        Some((c.door_opens_s + 0.25 * d, c.door_opens_s + 0.75 * d)),
+                        Some(transfer(config, scenario, i)?),
                         c.door_closes_s,
                         Some(c.door_opens_s),
                     )
                 }
             };
-            phases.push(Phase { body, transfer_s });
+            phases.push(Phase { body, transfer });
             truth_phases.push(TruthPhase {
                 t_start,
                 t_door_open,
                 values: loading.values(),
             });
         }
+        let belts = belt_timelines(config, scenario, &phases)?;
         let truth = Truth {
             scenario: scenario.name.clone(),
             t0_s: None,
@@ -220,7 +392,7 @@ impl Simulation {
             manoeuvre,
             road,
             phases,
-            doors_s,
+            doors,
             truth,
             sensors,
             imu_point_m,
@@ -231,6 +403,7 @@ impl Simulation {
             seed: scenario.seed,
             normal: Ziggurat::new(),
             door_count: config.can.vehicle_status.doors.len(),
+            belts,
         };
         let body = sim.body_at(0.0);
         sim.initial = sim
@@ -287,32 +460,44 @@ impl Simulation {
             .tyre_n
     }
 
-    /// The sprung body at `t_s`: a phase's, or during a load change a linear
-    /// blend of mass, first moment and moments of inertia over the middle
-    /// half of the door-open interval.
+    /// The sprung body at `t_s`: a phase's, exactly, outside the climb
+    /// windows; within one, what stays plus the movers' shares where they
+    /// bear (see [`Climb`]).
     #[must_use]
     pub fn body_at(&self, t_s: f64) -> SprungBody {
         let mut body = self.phases[0].body;
         for p in &self.phases[1..] {
-            let Some((a, b)) = p.transfer_s else { continue };
+            let Some(tr) = &p.transfer else { continue };
+            let (a, b) = tr.window_s;
             if t_s >= b {
                 body = p.body;
             } else if t_s > a {
-                let w = (t_s - a) / (b - a);
-                let mass = (1.0 - w) * body.mass_kg + w * p.body.mass_kg;
-                let moment =
-                    (1.0 - w) * body.mass_kg * body.cog_m + w * p.body.mass_kg * p.body.cog_m;
-                body = SprungBody {
-                    mass_kg: mass,
-                    cog_m: moment / mass,
-                    ixx_kgm2: (1.0 - w) * body.ixx_kgm2 + w * p.body.ixx_kgm2,
-                    iyy_kgm2: (1.0 - w) * body.iyy_kgm2 + w * p.body.iyy_kgm2,
-                };
+                return tr.body_at(t_s);
             } else {
                 break;
             }
         }
         body
+    }
+
+    /// The pushes of people climbing in or out at `t_s` (none outside the
+    /// climb windows).
+    #[must_use]
+    pub fn body_load_at(&self, t_s: f64) -> BodyLoad {
+        self.phases
+            .iter()
+            .filter_map(|p| p.transfer.as_ref())
+            .find(|tr| t_s > tr.window_s.0 && t_s < tr.window_s.1)
+            .map_or_else(BodyLoad::default, |tr| tr.load_at(t_s))
+    }
+
+    /// The climb window of each load change, s.
+    #[must_use]
+    pub fn climb_windows_s(&self) -> Vec<(f64, f64)> {
+        self.phases
+            .iter()
+            .filter_map(|p| p.transfer.as_ref().map(|t| t.window_s))
+            .collect()
     }
 
     /// Road inputs and quasi-steady specific force at `t_s`.
@@ -331,13 +516,53 @@ impl Simulation {
             road_m: samples.map(|(z, _)| z),
             road_rate_mps: samples.map(|(_, slope)| slope * m.speed_mps),
             specific_force_road_mps2: road_specific_force(&m),
+            body_load: self.body_load_at(t_s),
         }
     }
 
     /// Whether a door is open at `t_s`.
     #[must_use]
     pub fn door_open(&self, t_s: f64) -> bool {
-        self.doors_s.iter().any(|(o, c)| t_s >= *o && t_s < *c)
+        self.doors
+            .iter()
+            .any(|d| t_s >= d.open_s && t_s < d.close_s)
+    }
+
+    /// Each mapped door's switch at `t_s`, in the configuration's order: on
+    /// for the doors a load change names while its door is open, and for
+    /// every door while a change that names none is open.
+    #[must_use]
+    pub fn door_switches(&self, t_s: f64) -> Vec<bool> {
+        let mut on = vec![false; self.door_count];
+        for d in &self.doors {
+            if t_s >= d.open_s && t_s < d.close_s {
+                match &d.switches {
+                    None => on.fill(true),
+                    Some(ix) => {
+                        for &i in ix {
+                            on[i] = true;
+                        }
+                    }
+                }
+            }
+        }
+        on
+    }
+
+    /// Each mapped belt's buckle switch at `t_s`, in the configuration's
+    /// order.
+    #[must_use]
+    pub fn belts_latched(&self, t_s: f64) -> Vec<bool> {
+        self.belts
+            .iter()
+            .map(|events| {
+                events
+                    .iter()
+                    .take_while(|(from, _)| *from <= t_s)
+                    .last()
+                    .is_some_and(|(_, latched)| *latched)
+            })
+            .collect()
     }
 
     /// The sensor samples of the whole drive in time order, stamped from
@@ -389,6 +614,228 @@ impl Simulation {
     pub fn samples(&self, start_epoch_ns: u64) -> Vec<Timestamped<SensorReading>> {
         self.run(start_epoch_ns).collect()
     }
+}
+
+/// The door switches a load change shows: the indices of its `doors` in
+/// `can.vehicle_status.doors`, or `None` (all) when it names none.
+fn door_switches(
+    config: &Config,
+    change: &LoadChange,
+    index: usize,
+) -> Result<Option<Vec<usize>>, SimError> {
+    let Some(names) = &change.doors else {
+        return Ok(None);
+    };
+    let mapped = &config.can.vehicle_status.doors;
+    names
+        .iter()
+        .map(|name| {
+            mapped
+                .iter()
+                .position(|d| d.signal == *name)
+                .ok_or_else(|| SimError::Invalid {
+                    key: format!("load_change[{index}].doors"),
+                    reason: if mapped.is_empty() {
+                        format!("{name}: the configuration maps no per-door switches")
+                    } else {
+                        format!(
+                            "{name} is not a door of the configuration (one of {})",
+                            mapped
+                                .iter()
+                                .map(|d| d.signal.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        )
+                    },
+                })
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map(Some)
+}
+
+/// The door a person uses to reach `seat` in a load change: the first of
+/// the change's `doors` that serves it (an error if none does), or without
+/// `doors` the first mapped door that does (if any).
+fn door_for<'c>(
+    config: &'c Config,
+    change: &LoadChange,
+    index: usize,
+    point: &str,
+) -> Result<Option<&'c crate::config::DoorConfig>, SimError> {
+    let mapped = &config.can.vehicle_status.doors;
+    let serves = |d: &&crate::config::DoorConfig| d.serves.iter().any(|s| s == point);
+    match &change.doors {
+        None => Ok(mapped.iter().find(serves)),
+        Some(names) => names
+            .iter()
+            .filter_map(|n| mapped.iter().find(|d| d.signal == *n))
+            .find(serves)
+            .map(Some)
+            .ok_or_else(|| SimError::Invalid {
+                key: format!("load_change[{index}].doors"),
+                reason: format!("none of {} serves {point}", names.join(", ")),
+            }),
+    }
+}
+
+/// The load change `index` as a climb: what stays, who and what moves, and
+/// where each bears first.
+fn transfer(config: &Config, scenario: &Scenario, index: usize) -> Result<Transfer, SimError> {
+    let change = &scenario.load_change[index];
+    let window_s = change.climb_window_s();
+    let (before, luggage_before) = scenario.load_after(index.checked_sub(1));
+    let mut stayers = before.clone();
+    for seat in &change.leave {
+        stayers.set(seat, None);
+    }
+    let staying_luggage = if change.unload_luggage {
+        Vec::new()
+    } else {
+        luggage_before.clone()
+    };
+    let staying = Loading::compose(config, &stayers, &staying_luggage, scenario.fuel_level_l)?;
+    let half_width = config.vehicle.interior_half_width_m;
+    let mut movers = Vec::new();
+    let mut person = |seat: &str, p: &scenario::Person, boarding: bool| {
+        let key = || format!("load_change[{index}]");
+        let sc = config
+            .allocation
+            .seats
+            .get(seat)
+            .ok_or_else(|| SimError::Invalid {
+                key: key(),
+                reason: format!(
+                    "{seat} is not a seat of the vehicle (one of {})",
+                    config.allocation.seat_names().join(", ")
+                ),
+            })?;
+        let h = sc.h_point_m.to_iso();
+        let door = door_for(config, change, index, seat)?;
+        // The sill on the seat's side; a centre seat's on its door's side
+        // (the mean side of the seats the door serves), else the left.
+        let door_side = door.map_or(0.0, |d| {
+            d.serves
+                .iter()
+                .filter_map(|s| config.allocation.seats.get(s))
+                .map(|s| s.h_point_m.to_iso().y)
+                .sum::<f64>()
+        });
+        let side = if h.y.abs() > 0.05 {
+            h.y.signum()
+        } else if door_side.abs() > 1e-9 {
+            door_side.signum()
+        } else {
+            1.0
+        };
+        let body = truth::occupant_body(config, seat, p).expect("a seat of the vehicle");
+        movers.push(Mover {
+            body,
+            entry_m: Vector3::new(h.x, side * half_width, h.z - SILL_BELOW_H_POINT_M),
+            boarding,
+            climb: PERSON_CLIMB,
+            window_s,
+        });
+        Ok::<(), SimError>(())
+    };
+    for seat in &change.leave {
+        let p = before.get(seat).expect("validated: the seat is taken");
+        person(seat, p, false)?;
+    }
+    for (seat, p) in change.board.iter() {
+        person(seat, p, true)?;
+    }
+    let mut luggage: Vec<(&scenario::LuggageItem, bool)> = Vec::new();
+    if change.unload_luggage {
+        luggage.extend(luggage_before.iter().map(|l| (l, false)));
+    }
+    luggage.extend(change.load_luggage.iter().map(|l| (l, true)));
+    if !luggage.is_empty() {
+        door_for(config, change, index, crate::config::LUGGAGE)?;
+    }
+    // Pieces of luggage go one after another, each over its share of the
+    // window, lifted over the tailgate sill at the back of the compartment.
+    let l = &config.allocation.luggage;
+    let floor = l.floor_center_m.to_iso();
+    let n = luggage.len() as f64;
+    let (a, b) = window_s;
+    for (j, (item, boarding)) in luggage.into_iter().enumerate() {
+        let body = truth::luggage_body(config, item).map_err(|reason| SimError::Invalid {
+            key: format!("load_change[{index}]"),
+            reason,
+        })?;
+        let j = j as f64;
+        movers.push(Mover {
+            body,
+            entry_m: floor
+                + Vector3::new(-l.box_m[0] / 2.0, item.position_m[1], item.size_m[2] / 2.0),
+            boarding,
+            climb: LUGGAGE_CLIMB,
+            window_s: (a + j / n * (b - a), a + (j + 1.0) / n * (b - a)),
+        });
+    }
+    Ok(Transfer {
+        window_s,
+        staying: staying.sprung,
+        movers,
+    })
+}
+
+/// Each mapped belt's buckle over the drive: latched from the start for a
+/// buckled occupant and behind a `buckled_empty` seat; unlatched when the
+/// door opens for someone leaving; latched at the end of the climb window
+/// for someone buckled boarding.
+fn belt_timelines(
+    config: &Config,
+    scenario: &Scenario,
+    phases: &[Phase],
+) -> Result<Vec<Vec<(f64, bool)>>, SimError> {
+    let belts = config
+        .can
+        .seat_belts
+        .as_ref()
+        .map_or(&[][..], |b| b.belts.as_slice());
+    for seat in &scenario.buckled_empty {
+        if !belts.iter().any(|b| b.seat == *seat) {
+            return Err(SimError::Invalid {
+                key: "buckled_empty".into(),
+                reason: format!(
+                    "{seat} has no belt switch in can.seat_belts (belts of: {})",
+                    belts
+                        .iter()
+                        .map(|b| b.seat.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            });
+        }
+    }
+    Ok(belts
+        .iter()
+        .map(|belt| {
+            let seat = belt.seat.as_str();
+            let start = scenario.buckled_empty.iter().any(|s| s == seat)
+                || scenario
+                    .occupants
+                    .get(seat)
+                    .is_some_and(|p| p.belt == Belt::Buckled);
+            let mut events = vec![(0.0, start)];
+            for (change, phase) in scenario.load_change.iter().zip(&phases[1..]) {
+                if change.leave.iter().any(|s| s == seat) {
+                    events.push((change.door_opens_s, false));
+                }
+                if let Some(p) = change.board.get(seat)
+                    && p.belt == Belt::Buckled
+                {
+                    let end = phase
+                        .transfer
+                        .as_ref()
+                        .map_or(change.door_closes_s, |t| t.window_s.1);
+                    events.push((end, true));
+                }
+            }
+            events
+        })
+        .collect())
 }
 
 /// A sample waiting for its turn (jittered stamps can cross).
@@ -472,13 +919,20 @@ impl SensorStream<'_> {
                 continue;
             }
             // Draw drops, jitter and noise for every frame sent, lost or not,
-            // so that one setting does not shift the others' draws.
-            let dropped = self.drops.random::<f64>() < settings.frame_drop_probability;
-            let jitter = if settings.jitter_ns > 0 {
-                let j = settings.jitter_ns as i64;
-                self.jitter.random_range(-j..=j)
+            // so that one setting does not shift the others' draws. Belt
+            // frames draw nothing, are never lost and keep their stamps, so
+            // that simulating them leaves every other frame's bits alone.
+            let (dropped, jitter) = if role == InputRole::SeatBelts {
+                (false, 0)
             } else {
-                0
+                let dropped = self.drops.random::<f64>() < settings.frame_drop_probability;
+                let jitter = if settings.jitter_ns > 0 {
+                    let j = settings.jitter_ns as i64;
+                    self.jitter.random_range(-j..=j)
+                } else {
+                    0
+                };
+                (dropped, jitter)
             };
             let sample = match role {
                 InputRole::Suspension => {
@@ -507,12 +961,12 @@ impl SensorStream<'_> {
                         specific_force_mps2: out,
                     }
                 }
-                InputRole::SeatBelts => unreachable!("belts are not simulated"),
+                InputRole::SeatBelts => {
+                    Sample::SeatBelts(Switches::from_states(&sim.belts_latched(t)))
+                }
                 InputRole::VehicleStatus => {
                     let door_open = sim.door_open(t);
-                    // Until scenarios name the doors used, every mapped door
-                    // shows the state of "any door".
-                    let doors = Switches::from_states(&vec![door_open; sim.door_count]);
+                    let doors = Switches::from_states(&sim.door_switches(t));
                     Sample::VehicleStatus(VehicleStatus {
                         speed_mps: sim.manoeuvre.speed_mps(t),
                         door_open,

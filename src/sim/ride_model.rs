@@ -131,6 +131,31 @@ pub struct RideInputs {
     /// Quasi-steady specific force of the manoeuvre and gravity in road
     /// axes, m/s² ([`crate::sim::manoeuvre::road_specific_force`]).
     pub specific_force_road_mps2: Vector3<f64>,
+    /// Vertical forces on the body from outside it (someone pushing on the
+    /// sill or a seat while climbing in), beyond the weight of the body.
+    pub body_load: BodyLoad,
+}
+
+/// Vertical point forces on the sprung body, summed: downward along body z,
+/// N, with their first moments about the origin, so that any number of
+/// pushes at different points add up without a common point.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BodyLoad {
+    /// Σ Fᵢ, downward, N.
+    pub down_n: f64,
+    /// Σ xᵢ·Fᵢ, ISO x, N·m.
+    pub x_moment_nm: f64,
+    /// Σ yᵢ·Fᵢ, ISO y, N·m.
+    pub y_moment_nm: f64,
+}
+
+impl BodyLoad {
+    /// Add a downward force at (x, y).
+    pub fn add(&mut self, down_n: f64, x_m: f64, y_m: f64) {
+        self.down_n += down_n;
+        self.x_moment_nm += x_m * down_n;
+        self.y_moment_nm += y_m * down_n;
+    }
 }
 
 /// Forces at the four corners, N.
@@ -248,6 +273,7 @@ impl Chassis {
                 0.0,
                 super::manoeuvre::STANDARD_GRAVITY_MPS2,
             ),
+            body_load: BodyLoad::default(),
         };
         for _ in 0..50 {
             let s = self.static_equilibrium(empty, &level)?;
@@ -353,6 +379,13 @@ impl Chassis {
             sum += f.suspension_n[i];
             pitch_moment -= dx * f.suspension_n[i];
             roll_moment += dy * f.suspension_n[i];
+        }
+        let load = &inputs.body_load;
+        // Only when someone pushes, so that every other drive keeps its bits.
+        if *load != BodyLoad::default() {
+            sum -= load.down_n;
+            pitch_moment += load.x_moment_nm - body.cog_m.x * load.down_n;
+            roll_moment -= load.y_moment_nm - body.cog_m.y * load.down_n;
         }
         let transfer = self.unsprung_load_transfer_n(f_road);
         let mut acc = [0.0; DOF];
@@ -534,6 +567,7 @@ mod tests {
             road_m: [0.0; 4],
             road_rate_mps: [0.0; 4],
             specific_force_road_mps2: f,
+            body_load: BodyLoad::default(),
         }
     }
 
@@ -798,6 +832,7 @@ mod tests {
                 road_m: [zf, zf, zr, zr],
                 road_rate_mps: [sf * v, sf * v, sr * v, sr * v],
                 specific_force_road_mps2: Vector3::new(0.0, 0.0, G),
+                body_load: BodyLoad::default(),
             }
         };
         let rest = ch.static_equilibrium(&body, &inputs(0.0)).unwrap();

@@ -64,6 +64,10 @@ pub struct Scenario {
     /// Load changes at standstill, in time order.
     #[serde(default)]
     pub load_change: Vec<LoadChange>,
+    /// Seats whose belt is latched behind the empty seat for the whole drive
+    /// (a common way to silence the belt reminder); they stay empty.
+    #[serde(default)]
+    pub buckled_empty: Vec<String>,
 }
 
 /// ISO 8608 road class, or a perfectly smooth road.
@@ -234,6 +238,20 @@ pub struct Person {
     /// Departures from the default posture.
     #[serde(default)]
     pub posture: Option<PostureTweak>,
+    /// Whether the occupant wears the belt (its buckle switch).
+    #[serde(default)]
+    pub belt: Belt,
+}
+
+/// An occupant's belt buckle.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Belt {
+    /// Latched while seated (after boarding, until the door opens to leave).
+    #[default]
+    Buckled,
+    /// Never latched.
+    Unbuckled,
 }
 
 /// Departures from the default seated posture; absent keys keep the default.
@@ -349,8 +367,10 @@ impl Default for Sensors {
 }
 
 /// A load change at standstill: a door opens, people leave or board, luggage
-/// is taken out or put in, the door closes. The load moves linearly over the
-/// middle half of the door-open interval.
+/// is taken out or put in, the door closes. The load moves during the climb
+/// window, `climb_s` long and centred in the door-open interval (by default
+/// its middle half): a person's weight comes onto the door sill, moves to the
+/// seat and bounces; luggage comes in over the tailgate sill.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LoadChange {
@@ -370,6 +390,33 @@ pub struct LoadChange {
     /// Luggage put in.
     #[serde(default)]
     pub load_luggage: Vec<LuggageItem>,
+    /// The doors used, by the configuration's door signals
+    /// (`can.vehicle_status.doors[].signal`): only their switches are on
+    /// while the door is open. Absent: every mapped door shows "any door".
+    #[serde(default)]
+    pub doors: Option<Vec<String>>,
+    /// Length of the climb window, s, centred in the door-open interval;
+    /// absent: half the interval.
+    #[serde(default)]
+    pub climb_s: Option<f64>,
+}
+
+impl LoadChange {
+    /// The climb window (start, end), s: `climb_s` centred in the door-open
+    /// interval, or its middle half.
+    #[must_use]
+    pub fn climb_window_s(&self) -> (f64, f64) {
+        let d = self.door_closes_s - self.door_opens_s;
+        match self.climb_s {
+            // The default keeps the arithmetic of the original linear
+            // transfer, so that its windows fall on the same instants.
+            None => (self.door_opens_s + 0.25 * d, self.door_opens_s + 0.75 * d),
+            Some(c) => {
+                let start = self.door_opens_s + 0.5 * (d - c);
+                (start, start + c)
+            }
+        }
+    }
 }
 
 impl Scenario {
@@ -491,6 +538,17 @@ impl Scenario {
     }
 
     fn validate_load_changes(&self, manoeuvre: &Manoeuvre) -> Result<(), (String, String)> {
+        for (i, seat) in self.buckled_empty.iter().enumerate() {
+            if self.buckled_empty[..i].contains(seat) {
+                return Err(("buckled_empty".into(), format!("names {seat} twice")));
+            }
+            if self.occupants.get(seat).is_some() {
+                return Err((
+                    "buckled_empty".into(),
+                    format!("{seat} is occupied at the start"),
+                ));
+            }
+        }
         let mut occupants = self.occupants.clone();
         let mut luggage = self.luggage.clone();
         let mut previous_close = f64::NEG_INFINITY;
@@ -513,6 +571,24 @@ impl Scenario {
                     key("door_closes_s"),
                     "must be at least 0.5 s after door_opens_s".into(),
                 ));
+            }
+            if let Some(c) = change.climb_s {
+                within(
+                    &key("climb_s"),
+                    c,
+                    0.2,
+                    change.door_closes_s - change.door_opens_s,
+                )?;
+            }
+            if let Some(doors) = &change.doors {
+                if doors.is_empty() {
+                    return Err((key("doors"), "names no door (leave it out instead)".into()));
+                }
+                for (j, d) in doors.iter().enumerate() {
+                    if doors[..j].contains(d) {
+                        return Err((key("doors"), format!("names {d} twice")));
+                    }
+                }
             }
             if change.door_opens_s <= previous_close {
                 return Err((
@@ -544,6 +620,12 @@ impl Scenario {
                     return Err((
                         key(&format!("board.{seat}")),
                         "seat is taken at that time".into(),
+                    ));
+                }
+                if self.buckled_empty.iter().any(|s| s == seat) {
+                    return Err((
+                        key(&format!("board.{seat}")),
+                        "is in buckled_empty (a latched belt behind an empty seat)".into(),
                     ));
                 }
                 occupants.set(seat, Some(p.clone()));

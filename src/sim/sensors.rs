@@ -12,7 +12,7 @@
 //! position), noise 0.10 mm; accelerometer on the sprung body reading
 //! specific force in body axes (x forward, y left, z up; +9.81 m/s² at rest
 //! on level ground), noise 0.02 m/s², constant bias up to ±0.05 m/s² per
-//! axis; vehicle speed and the door switch. Alive counters count every frame
+//! axis; vehicle speed and the door switches; the belt buckle switches. Alive counters count every frame
 //! sent, lost ones included, so a loss shows as a jump (the codec wraps them
 //! at the DBC counter's width).
 
@@ -28,11 +28,14 @@ use crate::estimator::input::{InputRole, PerInput};
 pub const STEP_NS: u64 = 1_000_000;
 
 /// The messages the simulator sends, in the order it samples them within a
-/// step (which fixes the order of its random draws).
-pub const SIMULATED: [InputRole; 3] = [
+/// step (which fixes the order of its random draws). The seat belts come
+/// last and draw nothing; they are sent only where the configuration maps
+/// them.
+pub const SIMULATED: [InputRole; 4] = [
     InputRole::Suspension,
     InputRole::Acceleration,
     InputRole::VehicleStatus,
+    InputRole::SeatBelts,
 ];
 
 /// Phase of a message within its cycle, ns, so that the messages do not
@@ -84,10 +87,10 @@ impl SensorSettings {
     ) -> Result<Self, SimError> {
         let mut cycle_ns = PerInput::default();
         for role in SIMULATED {
-            let input = config
-                .can
-                .input(role)
-                .expect("the simulated messages are required roles");
+            let Some(input) = config.can.input(role) else {
+                // An optional message the vehicle does not have.
+                continue;
+            };
             let cycle_s = input.cycle_s;
             let ns = (cycle_s * 1e9).round();
             if !(ns >= STEP_NS as f64 && ns <= 10e9 && (ns as u64).is_multiple_of(STEP_NS)) {
@@ -102,8 +105,10 @@ impl SensorSettings {
             cycle_ns[role] = ns as u64;
         }
         let jitter_ns = (sensors.timestamp_jitter_s * 1e9).round() as u64;
+        // The belt frames are not jittered.
         let shortest = SIMULATED
             .iter()
+            .filter(|&&r| r != InputRole::SeatBelts && cycle_ns[r] > 0)
             .map(|&r| cycle_ns[r])
             .min()
             .unwrap_or(STEP_NS);

@@ -432,6 +432,7 @@ mod tests {
             sex: super::super::anthropometry::Sex::Female,
             child: false,
             posture: None,
+            belt: super::super::scenario::Belt::Buckled,
         };
         o.set("third_row_left", Some(p));
         match Loading::compose(&cfg, &o, &[], None) {
@@ -457,6 +458,7 @@ mod tests {
             sex: super::super::anthropometry::Sex::Male,
             child: false,
             posture: None,
+            belt: super::super::scenario::Belt::Buckled,
         };
         let b = occupant_body(&cfg, "driver", &p).unwrap();
         assert_relative_eq!(b.mass_kg, 80.0, max_relative = 1e-12);
