@@ -148,7 +148,7 @@ const LUGGAGE_CLIMB: Climb = Climb {
 /// Frequency of the push oscillation, Hz (a person settling into a seat).
 const PUSH_FREQUENCY_HZ: f64 = 1.8;
 /// Its decay time, s.
-const PUSH_DECAY_S: f64 = 0.5;
+const PUSH_DECAY_S: f64 = 0.7;
 /// The door sill below the seat's H-point, m (assumed).
 const SILL_BELOW_H_POINT_M: f64 = 0.15;
 
@@ -194,7 +194,9 @@ impl Mover {
         };
         let push = if t_s > start {
             let s = t_s - start;
-            let taper = 1.0 - (s / (b - start)).powi(2);
+            // Tapered over the last fifth, so that the push ends with the
+            // window and the body rings on by itself.
+            let taper = smoothstep((b - t_s) / (0.2 * (b - start)));
             c.push
                 * self.body.mass_kg
                 * STANDARD_GRAVITY_MPS2
@@ -1029,6 +1031,7 @@ impl Iterator for SensorStream<'_> {
 mod tests {
     use super::*;
     use crate::sim::manoeuvre::STANDARD_GRAVITY_MPS2 as G;
+    use std::collections::BTreeMap;
 
     const EPOCH: u64 = 1_700_000_000_000_000_000;
 
@@ -1378,7 +1381,7 @@ mod tests {
                 }
                 Sample::Acceleration { .. } => counts[1] += 1,
                 Sample::VehicleStatus(_) => counts[2] += 1,
-                Sample::SeatBelts(_) => unreachable!("not simulated"),
+                Sample::SeatBelts(_) => {}
             }
         }
         // 6001 suspension and IMU frames and 601 status frames sent, 2 % lost.
@@ -1437,19 +1440,360 @@ mod tests {
         assert!(json["inertia_xx"].is_number() && json["cog_x"].is_number());
     }
 
-    /// Every scenario in tests/scenarios parses, builds, and simulates with
-    /// finite samples in time order at the configured rates. (Reads the
-    /// files, so a test-only I/O.) The drive is simulated in full.
+    /// An empty car parked on a smooth road, boarded in three changes: both
+    /// rear doors at once (rear left buckled, rear right unbuckled, climb
+    /// 2 s), the driver through a change that names no door, the luggage
+    /// through the tailgate; rear centre's belt latched behind the empty seat.
+    fn boarding_scenario() -> Scenario {
+        scenario(&format!(
+            "duration_s = 30\nbuckled_empty = [\"rear_center\"]\n[road]\nclass = \"smooth\"\n\
+             [[load_change]]\ndoor_opens_s = 2\ndoor_closes_s = 7\nclimb_s = 2\n\
+             doors = [\"DoorOpenRL\", \"DoorOpenRR\"]\n\
+             [load_change.board.rear_left]\nmass_kg = 80\nstature_m = 1.8\nsex = \"male\"\n\
+             [load_change.board.rear_right]\nmass_kg = 60\nstature_m = 1.65\nsex = \"female\"\nbelt = \"unbuckled\"\n\
+             [[load_change]]\ndoor_opens_s = 10\ndoor_closes_s = 14\n\
+             [load_change.board.driver]\nmass_kg = 75\nstature_m = 1.75\nsex = \"male\"\n\
+             [[load_change]]\ndoor_opens_s = 17\ndoor_closes_s = 20\ndoors = [\"TailgateOpen\"]\n\
+             [[load_change.load_luggage]]\nmass_kg = 20\nsize_m = [0.6, 0.4, 0.3]\n\
+             [[load_change.load_luggage]]\nmass_kg = 10\nsize_m = [0.4, 0.3, 0.2]\nposition_m = [0.2, 0.3, 0]\n{QUIET}"
+        ))
+    }
+
+    /// Per-door switches: on only for the doors a change names, while its
+    /// door is open (10 Hz status frames, none lost: 50 frames in [2, 7) s,
+    /// 40 in [10, 14), 30 in [17, 20)); a change that names no door shows
+    /// them all, as "any door" (120 frames). Counted exactly.
+    #[test]
+    fn door_switches_follow_the_named_doors() {
+        let sim = Simulation::new(&Config::reference(), &boarding_scenario()).unwrap();
+        let mut any = 0;
+        let mut per_door = [0usize; 5];
+        let mut status = 0;
+        for s in sim.run(EPOCH) {
+            if let Sample::VehicleStatus(v) = s.value.sample {
+                status += 1;
+                any += usize::from(v.door_open);
+                for (n, on) in per_door.iter_mut().zip(v.doors.states()) {
+                    *n += usize::from(on);
+                }
+            }
+        }
+        assert_eq!(status, 300);
+        assert_eq!(any, 120);
+        // FL, FR, RL, RR, tailgate.
+        assert_eq!(per_door, [40, 40, 90, 90, 70]);
+    }
+
+    /// Belt switches at 10 Hz from 5 ms (300 frames in 30 s, none lost):
+    /// rear left latches at the end of its climb window (2 s centred in
+    /// [2, 7] s: 5.5 s, so 245 frames), the driver at 13 s (middle half of
+    /// [10, 14]: 170 frames), rear right never (unbuckled), rear centre in
+    /// every frame (buckled behind the empty seat), the front passenger's
+    /// seat is empty. Someone leaving unlatches when the door opens: in the
+    /// mid-drive load change below, rear right's door opens at 10 s, so 100
+    /// of 400 frames, the driver's in all 400.
+    #[test]
+    fn belts_latch_and_unlatch_with_the_occupants() {
+        let count = |sim: &Simulation| {
+            let mut n = 0;
+            let mut latched = [0usize; 5];
+            let mut alive = Vec::new();
+            for s in sim.run(EPOCH) {
+                if let Sample::SeatBelts(b) = s.value.sample {
+                    n += 1;
+                    alive.push(s.value.alive_counter.unwrap());
+                    for (k, on) in latched.iter_mut().zip(b.states()) {
+                        *k += usize::from(on);
+                    }
+                }
+            }
+            assert!(alive.iter().enumerate().all(|(i, a)| *a == i as u64));
+            (n, latched)
+        };
+        let sim = Simulation::new(&Config::reference(), &boarding_scenario()).unwrap();
+        assert_eq!(count(&sim), (300, [170, 0, 245, 300, 0]));
+        let leaving = format!(
+            "duration_s = 40\n[road]\nclass = \"smooth\"\n\
+             [occupants.driver]\nmass_kg = 80\nstature_m = 1.8\nsex = \"male\"\n\
+             [occupants.rear_right]\nmass_kg = 90\nstature_m = 1.85\nsex = \"male\"\n\
+             [[load_change]]\ndoor_opens_s = 10\ndoor_closes_s = 16\nleave = [\"rear_right\"]\n{QUIET}"
+        );
+        let sim = Simulation::new(&Config::reference(), &scenario(&leaving)).unwrap();
+        assert_eq!(count(&sim), (400, [400, 0, 0, 0, 100]));
+        // Without belts in the configuration, no belt frames.
+        let text = include_str!("../../config/inertiad.toml");
+        let (head, rest) = text.split_once("[can.seat_belts]").unwrap();
+        let tail = &rest[rest.find("[daemon]").unwrap()..];
+        let cfg = Config::from_toml_str(&format!("{head}{tail}"), "no-belts.toml").unwrap();
+        let mut s = boarding_scenario();
+        s.buckled_empty.clear();
+        let sim = Simulation::new(&cfg, &s).unwrap();
+        assert!(
+            sim.run(EPOCH)
+                .all(|x| !matches!(x.value.sample, Sample::SeatBelts(_)))
+        );
+    }
+
+    /// A door the configuration lacks, a door that does not serve the seat,
+    /// and buckled_empty on an occupied or unknown seat are refused with the
+    /// key and what the configuration has.
+    #[test]
+    fn unknown_doors_and_belts_are_refused() {
+        let cfg = Config::reference();
+        let mut s = boarding_scenario();
+        s.load_change[0].doors = Some(vec!["DoorOpenRL".into(), "SlidingDoor".into()]);
+        match Simulation::new(&cfg, &s) {
+            Err(SimError::Invalid { key, reason }) => {
+                assert_eq!(key, "load_change[0].doors");
+                assert!(
+                    reason.contains("SlidingDoor")
+                        && reason.contains(
+                            "DoorOpenFL, DoorOpenFR, DoorOpenRL, DoorOpenRR, TailgateOpen"
+                        ),
+                    "{reason}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        let mut s = boarding_scenario();
+        s.load_change[0].doors = Some(vec!["DoorOpenRL".into()]);
+        match Simulation::new(&cfg, &s) {
+            Err(SimError::Invalid { key, reason }) => {
+                assert_eq!(key, "load_change[0].doors");
+                assert!(reason.contains("serves rear_right"), "{reason}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let mut s = boarding_scenario();
+        s.buckled_empty = vec!["third_row_left".into()];
+        assert!(matches!(
+            Simulation::new(&cfg, &s),
+            Err(SimError::Invalid { key, .. }) if key == "buckled_empty"
+        ));
+        let text = "name = \"t\"\nseed = 5\nduration_s = 30\nbuckled_empty = [\"rear_left\"]\n\
+                    [road]\nclass = \"smooth\"\n\
+                    [[load_change]]\ndoor_opens_s = 2\ndoor_closes_s = 7\n\
+                    [load_change.board.rear_left]\nmass_kg = 80\nstature_m = 1.8\nsex = \"male\"\n";
+        match Scenario::from_toml_str(text, "t.toml") {
+            Err(ScenarioError::Invalid { key, .. }) => {
+                assert_eq!(key, "load_change[0].board.rear_left");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    /// Outside the climb windows the body is exactly the phase's, composed
+    /// here on its own from the scenario's load (bit for bit); just inside a
+    /// window it joins on within 1e-9 kg and 1e-9 m; 30 % into the rear
+    /// doors' window (both people at their sills carrying smoothstep(0.75) =
+    /// 0.84375 of their weight) the mass and the lateral COG are the hand
+    /// sums (1e-9), with the sills at ±interior_half_width_m.
+    #[test]
+    fn the_body_is_the_phase_body_outside_the_windows() {
+        let cfg = Config::reference();
+        let s = boarding_scenario();
+        let sim = Simulation::new(&cfg, &s).unwrap();
+        let phase = |k: Option<usize>| {
+            let (o, l) = s.load_after(k);
+            sprung_body(&Loading::compose(&cfg, &o, &l, None).unwrap().sprung)
+        };
+        let windows = sim.climb_windows_s();
+        assert_eq!(windows, vec![(3.5, 5.5), (11.0, 13.0), (17.75, 19.25)]);
+        let mut previous = None;
+        for (k, (a, b)) in windows.iter().copied().enumerate() {
+            let (before, after) = (phase(previous), phase(Some(k)));
+            for t in [a - 1.0, a - 1e-3, a] {
+                assert_eq!(sim.body_at(t), before, "{k} at {t}");
+            }
+            for t in [b, b + 1e-3, b + 1.0] {
+                assert_eq!(sim.body_at(t), after, "{k} at {t}");
+            }
+            assert_eq!(sim.body_load_at(a - 1e-3), BodyLoad::default());
+            assert_eq!(sim.body_load_at(b), BodyLoad::default());
+            let (x, y) = (sim.body_at(a + 1e-9), sim.body_at(b - 1e-9));
+            for (got, want) in [(x, before), (y, after)] {
+                assert!((got.mass_kg - want.mass_kg).abs() < 1e-9, "{k}");
+                assert!((got.cog_m - want.cog_m).amax() < 1e-9, "{k}");
+            }
+            previous = Some(k);
+        }
+        let e = phase(None);
+        let t = 3.5 + 0.3 * 2.0;
+        let w = 0.843_75;
+        let half = cfg.vehicle.interior_half_width_m;
+        let b = sim.body_at(t);
+        let m = e.mass_kg + w * (80.0 + 60.0);
+        assert!((b.mass_kg - m).abs() < 1e-9, "{} vs {m}", b.mass_kg);
+        let y = (e.mass_kg * e.cog_m.y + w * 80.0 * half - w * 60.0 * half) / m;
+        assert!((b.cog_m.y - y).abs() < 1e-9, "{} vs {y}", b.cog_m.y);
+    }
+
+    /// The push of someone climbing in peaks between 20 and 30 % of their
+    /// weight and turns both ways (a bounce, not a step); luggage's stays
+    /// below 6 % of its weight.
+    #[test]
+    fn the_climbing_push_is_a_quarter_of_the_weight() {
+        let sim = Simulation::new(&Config::reference(), &boarding_scenario()).unwrap();
+        let extremes = |a: f64, b: f64| {
+            let (mut lo, mut hi) = (0.0f64, 0.0f64);
+            let mut t = a;
+            while t < b {
+                let d = sim.body_load_at(t).down_n;
+                lo = lo.min(d);
+                hi = hi.max(d);
+                t += 1e-3;
+            }
+            (lo, hi)
+        };
+        // The driver alone (75 kg) in [11, 13] s.
+        let (lo, hi) = extremes(11.0, 13.0);
+        let weight = 75.0 * G;
+        assert!(
+            hi > 0.2 * weight && hi < 0.3 * weight && lo < -0.08 * weight,
+            "{lo} {hi} of {weight}"
+        );
+        let (lo, hi) = extremes(17.75, 19.25);
+        assert!(hi < 0.06 * 20.0 * G && lo > -0.06 * 20.0 * G, "{lo} {hi}");
+    }
+
+    /// Someone climbing in rocks and bounces the car: the rear-left
+    /// compression (80 kg into rear left through its door, 2 s window) departs
+    /// from the straight line between the settled values before and after
+    /// the window by more than 2 mm, it turns up and down at least three
+    /// times from the window's start to 1 s after (the push oscillation),
+    /// the body goes on bouncing after the window (above 0.25 mm off the
+    /// settled value in the first second) and settles
+    /// (within 0.02 mm 3–4 s after). The settled values are read from the
+    /// samples 1 s before the window and 6 s after it.
+    #[test]
+    fn climbing_in_rocks_and_bounces_the_suspension() {
+        let body = format!(
+            "duration_s = 16\n[road]\nclass = \"smooth\"\n\
+             [[load_change]]\ndoor_opens_s = 2\ndoor_closes_s = 7\nclimb_s = 2\ndoors = [\"DoorOpenRL\"]\n\
+             [load_change.board.rear_left]\nmass_kg = 80\nstature_m = 1.8\nsex = \"male\"\n{QUIET}"
+        );
+        let sim = Simulation::new(&Config::reference(), &scenario(&body)).unwrap();
+        let rl: Vec<(f64, f64)> = sim
+            .samples(EPOCH)
+            .iter()
+            .filter_map(|s| match s.value.sample {
+                Sample::Suspension { compression_m } => {
+                    Some(((s.t_ns - EPOCH) as f64 * 1e-9, compression_m[2]))
+                }
+                _ => None,
+            })
+            .collect();
+        let (a, b) = (3.5, 5.5);
+        let at = |t: f64| rl.iter().find(|(x, _)| *x >= t - 1e-9).unwrap().1;
+        let (before, after) = (at(a - 1.0), at(b + 6.0));
+        assert!(after - before > 0.005, "{before} {after}");
+        let off = |from: f64, to: f64, reference: &dyn Fn(f64) -> f64| {
+            rl.iter()
+                .filter(|(t, _)| *t >= from && *t < to)
+                .map(|(t, c)| (c - reference(*t)).abs())
+                .fold(0.0, f64::max)
+        };
+        let line = |t: f64| before + (after - before) * (t - a) / (b - a);
+        let during = off(a, b, &line);
+        let settled = |_: f64| after;
+        let bounce = off(b, b + 1.0, &settled);
+        let tail = off(b + 3.0, b + 4.0, &settled);
+        // It goes up and down: turns (sign changes of the sample-to-sample
+        // step, steps below 1 µm ignored) from the window's start to 1 s
+        // after; a linear or smooth transfer would have none or one.
+        let window: Vec<f64> = rl
+            .iter()
+            .filter(|(t, _)| *t >= a && *t < b + 1.0)
+            .map(|(_, c)| *c)
+            .collect();
+        let mut turns = 0;
+        let mut last = 0.0f64;
+        for w in window.windows(2) {
+            let d = w[1] - w[0];
+            if d.abs() > 1e-6 {
+                if last != 0.0 && d.signum() != last.signum() {
+                    turns += 1;
+                }
+                last = d;
+            }
+        }
+        println!("during {during:.5} bounce {bounce:.5} tail {tail:.6} turns {turns}");
+        assert!(during > 0.002, "{during}");
+        assert!(turns >= 3, "{turns}");
+        assert!(bounce > 0.000_25, "{bounce}");
+        assert!(tail < 0.000_02, "{tail}");
+    }
+
+    /// Every scenario in tests/scenarios and tests/scenarios/boarding
+    /// parses, builds, and simulates with finite samples in time order at
+    /// the configured rates. (Reads the files, so a test-only I/O.) The
+    /// drive is simulated in full. The boarding drives start empty and end
+    /// with everyone aboard: their first phase is the empty car, their last
+    /// one carries every seat any change boards.
     #[test]
     fn every_scenario_file_simulates() {
+        let toml_in = |dir: &str| {
+            let mut paths: Vec<_> = std::fs::read_dir(dir)
+                .unwrap()
+                .map(|e| e.unwrap().path())
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            paths.sort();
+            paths
+        };
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenarios");
-        let mut paths: Vec<_> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect();
-        paths.sort();
+        let mut paths = toml_in(dir);
         assert!(paths.len() >= 13, "{} scenario files", paths.len());
+        let boarding = toml_in(&format!("{dir}/boarding"));
+        assert!(boarding.len() >= 11, "{} boarding files", boarding.len());
+        for path in &boarding {
+            let text = std::fs::read_to_string(path).unwrap();
+            let s = Scenario::from_toml_str(&text, "x").unwrap();
+            assert!(s.occupants.is_empty() && s.luggage.is_empty(), "{path:?}");
+            let t = Simulation::new(&Config::reference(), &s).unwrap().truth();
+            // The fuel above the empty data's 35 L at 0.745 kg/L.
+            let fuel = s.fuel_level_l.map_or(0.0, |l| (l - 35.0) * 0.745);
+            let mut payload = fuel;
+            let mut aboard: BTreeMap<String, f64> = BTreeMap::new();
+            for c in &s.load_change {
+                for seat in &c.leave {
+                    payload -= aboard.remove(seat).unwrap();
+                }
+                for (seat, p) in c.board.iter() {
+                    aboard.insert(seat.to_owned(), p.mass_kg);
+                    payload += p.mass_kg;
+                }
+                payload += c.load_luggage.iter().map(|l| l.mass_kg).sum::<f64>();
+            }
+            let (first, last) = (&t.phases[0].values, &t.values);
+            assert!((first.payload_mass - fuel).abs() < 1e-9, "{path:?}");
+            assert!((last.payload_mass - payload).abs() < 1e-9, "{path:?}");
+            for (seat, m) in &aboard {
+                assert_eq!(last.seats.get(seat), Some(*m), "{path:?} {seat}");
+            }
+            // Parked from the start until the last boarding door has shut.
+            let m = Manoeuvre::new(&s);
+            let boarded = s
+                .load_change
+                .iter()
+                .take_while(|c| c.leave.is_empty())
+                .map(|c| c.door_closes_s)
+                .fold(0.0, f64::max);
+            let mut t = 0.0;
+            while t <= boarded {
+                assert_eq!(m.speed_mps(t), 0.0, "{path:?} at {t}");
+                t += 0.1;
+            }
+            // Each change's load settled at least 1 s before the next door
+            // opens.
+            for w in s.load_change.windows(2) {
+                assert!(
+                    w[0].climb_window_s().1 + 1.0 <= w[1].door_opens_s,
+                    "{path:?}"
+                );
+            }
+        }
+        paths.extend(boarding);
         let cfg = Config::reference();
         for path in paths {
             let name = path.display().to_string();
@@ -1476,7 +1820,9 @@ mod tests {
                         .iter()
                         .all(|v| v.is_finite() && v.abs() < 40.0),
                     Sample::VehicleStatus(v) => v.speed_mps.is_finite(),
-                    Sample::SeatBelts(_) => false,
+                    Sample::SeatBelts(b) => {
+                        b.len() == cfg.can.seat_belts.as_ref().unwrap().belts.len()
+                    }
                 };
                 assert!(finite, "{name}: {sample:?}");
                 n += 1;
