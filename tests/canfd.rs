@@ -38,11 +38,13 @@ const FD_CONFIG: &str = "config/inertiad-fd.toml";
 
 /// Classic ID → (FD ID, FD payload length, flags nibble: BRS 1) of the
 /// reference vehicle's inputs, as `dbc/reference_vehicle_fd.dbc` defines
-/// them (`VFrameFormat` 14 for all three, `CANFD_BRS` 0 for `VEH_StatusFD`).
-const FD_OF: [(u32, u32, usize, u8); 3] = [
+/// them (`VFrameFormat` 14 for all four, `CANFD_BRS` 0 for `VEH_StatusFD` and
+/// `SEAT_BeltsFD`).
+const FD_OF: [(u32, u32, usize, u8); 4] = [
     (0x200, 0x220, 12, 1),
     (0x210, 0x230, 16, 1),
     (0x300, 0x310, 8, 0),
+    (0x320, 0x330, 8, 0),
 ];
 
 fn ok(o: Output, what: &str) -> Output {
@@ -123,6 +125,7 @@ fn fd_configuration_differs_from_the_reference_only_in_its_dbcs_and_messages() {
         ("\"SUSP_DisplacementFD\"", "\"SUSP_Displacement\""),
         ("\"IMU_AccelFD\"", "\"IMU_Accel\""),
         ("\"VEH_StatusFD\"", "\"VEH_Status\""),
+        ("\"SEAT_BeltsFD\"", "\"SEAT_Belts\""),
     ] {
         assert_eq!(back.matches(f).count(), 1, "{f} once in {FD_CONFIG}");
         back = back.replace(f, c);
@@ -145,7 +148,7 @@ fn simulate_writes_fd_frames_with_the_length_and_brs_the_dbc_gives() {
     let fd = std::fs::read_to_string(fd_drive()).unwrap();
     let classic = std::fs::read_to_string(root().join(DRIVE)).unwrap();
     assert_eq!(fd.lines().count(), classic.lines().count());
-    let mut seen = [0usize; 3];
+    let mut seen = [0usize; 4];
     for (f, c) in fd.lines().zip(classic.lines()) {
         let (fs, fi, fid, fflags, fdata) = split(f);
         let (cs, ci, cid, cflags, _) = split(c);
@@ -159,9 +162,10 @@ fn simulate_writes_fd_frames_with_the_length_and_brs_the_dbc_gives() {
         );
         seen[k] += 1;
     }
-    // 200 s: 100 Hz suspension and IMU, 10 Hz status, less the drops.
+    // 200 s: 100 Hz suspension and IMU, 10 Hz status, less the drops;
+    // 10 Hz belts, which the simulator never drops.
     assert!(
-        seen[0] > 19_000 && seen[1] > 19_000 && seen[2] > 1_900,
+        seen[0] > 19_000 && seen[1] > 19_000 && seen[2] > 1_900 && seen[3] == 2_000,
         "{seen:?}"
     );
 }
@@ -288,6 +292,7 @@ print(n)
         "SUSP_DisplacementFD": [0x220, 12, true],
         "IMU_AccelFD": [0x230, 16, true],
         "VEH_StatusFD": [0x310, 8, true],
+        "SEAT_BeltsFD": [0x330, 8, true],
         "VIPE_Mass": [0x6A0, 8, true],
         "VIPE_Cog": [0x6A1, 8, true],
         "VIPE_Inertia": [0x6A2, 8, true],
