@@ -1628,6 +1628,63 @@ mod tests {
         assert!((b.cog_m.y - y).abs() < 1e-9, "{} vs {y}", b.cog_m.y);
     }
 
+    /// Where the weight first bears, checked by hand sums 30 % into a
+    /// window (smoothstep(0.75) = 0.84375 of the weight carried, still at
+    /// the sill, 1e-9 kg and m): a rear-centre passenger (y = 0) through the
+    /// left rear door bears at y = +interior_half_width_m, through the right
+    /// one at −interior_half_width_m, with no door named on the first mapped
+    /// door serving the seat (the left); luggage at the rear edge of the
+    /// compartment floor (x = −(3.60 + 1.00/2) m, ISO), carrying
+    /// smoothstep(0.3/0.3) = all its weight there at 30 % of its window.
+    #[test]
+    fn the_weight_bears_first_on_the_sill_of_the_door_used() {
+        let cfg = Config::reference();
+        let half = cfg.vehicle.interior_half_width_m;
+        let climb = |doors: &str| {
+            format!(
+                "duration_s = 12\n[road]\nclass = \"smooth\"\n\
+                 [[load_change]]\ndoor_opens_s = 2\ndoor_closes_s = 7\nclimb_s = 2\n{doors}\
+                 [load_change.board.rear_center]\nmass_kg = 70\nstature_m = 1.7\nsex = \"female\"\n{QUIET}"
+            )
+        };
+        let t = 3.5 + 0.3 * 2.0;
+        let w = 0.843_75;
+        for (doors, side) in [
+            ("doors = [\"DoorOpenRL\"]\n", 1.0),
+            ("doors = [\"DoorOpenRR\"]\n", -1.0),
+            ("", 1.0),
+        ] {
+            let sim = Simulation::new(&cfg, &scenario(&climb(doors))).unwrap();
+            let e = sim.body_at(0.0);
+            let b = sim.body_at(t);
+            let m = e.mass_kg + w * 70.0;
+            let y = (e.mass_kg * e.cog_m.y + w * 70.0 * side * half) / m;
+            assert!((b.mass_kg - m).abs() < 1e-9, "{doors}");
+            assert!(
+                (b.cog_m.y - y).abs() < 1e-9,
+                "{doors}: {} vs {y}",
+                b.cog_m.y
+            );
+        }
+        let lug = format!(
+            "duration_s = 12\n[road]\nclass = \"smooth\"\n\
+             [[load_change]]\ndoor_opens_s = 2\ndoor_closes_s = 7\nclimb_s = 2\ndoors = [\"TailgateOpen\"]\n\
+             [[load_change.load_luggage]]\nmass_kg = 20\nsize_m = [0.6, 0.4, 0.3]\n{QUIET}"
+        );
+        let sim = Simulation::new(&cfg, &scenario(&lug)).unwrap();
+        let (e, b) = (sim.body_at(0.0), sim.body_at(t));
+        let x = (e.mass_kg * e.cog_m.x + 20.0 * -(3.60 + 0.50)) / (e.mass_kg + 20.0);
+        assert!((b.mass_kg - e.mass_kg - 20.0).abs() < 1e-9);
+        assert!((b.cog_m.x - x).abs() < 1e-9, "{} vs {x}", b.cog_m.x);
+        // Through a door that does not reach the compartment: refused.
+        let side = lug.replace("TailgateOpen", "DoorOpenRL");
+        assert!(matches!(
+            Simulation::new(&cfg, &scenario(&side)),
+            Err(SimError::Invalid { key, reason })
+                if key == "load_change[0].doors" && reason.contains("serves luggage")
+        ));
+    }
+
     /// The push of someone climbing in peaks between 20 and 30 % of their
     /// weight and turns both ways (a bounce, not a step); luggage's stays
     /// below 6 % of its weight.

@@ -1005,5 +1005,28 @@ child = true
         assert!(o.get("rear_right").unwrap().child);
         let bad = text.replace("leave = [\"rear_left\"]", "leave = [\"front_passenger\"]");
         assert_eq!(err_key(&bad), "load_change[0].leave");
+        // The climb window: centred, 0.2 s up to the door-open interval.
+        assert_eq!(s.load_change[0].climb_window_s(), (11.25, 13.75));
+        let climb = text.replace("door_closes_s = 15", "door_closes_s = 15\nclimb_s = 3");
+        let s = Scenario::from_toml_str(&climb, "x").unwrap();
+        assert_eq!(s.load_change[0].climb_window_s(), (11.0, 14.0));
+        let long = text.replace("door_closes_s = 15", "door_closes_s = 15\nclimb_s = 5.5");
+        assert_eq!(err_key(&long), "load_change[0].climb_s");
+        let none = text.replace("door_closes_s = 15", "door_closes_s = 15\ndoors = []");
+        assert_eq!(err_key(&none), "load_change[0].doors");
+        let twice = text.replace(
+            "door_closes_s = 15",
+            "door_closes_s = 15\ndoors = [\"DoorOpenRL\", \"DoorOpenRL\"]",
+        );
+        assert_eq!(err_key(&twice), "load_change[0].doors");
+        let latched = text.replace("[road]", "buckled_empty = [\"driver\"]\n[road]");
+        assert_eq!(err_key(&latched), "buckled_empty");
+        let belt = text.replace("child = true", "child = true\nbelt = \"unbuckled\"");
+        let s = Scenario::from_toml_str(&belt, "x").unwrap();
+        assert_eq!(
+            s.load_change[0].board.get("rear_right").unwrap().belt,
+            Belt::Unbuckled
+        );
+        assert_eq!(s.occupants.get("driver").unwrap().belt, Belt::Buckled);
     }
 }
