@@ -45,12 +45,13 @@ use crate::config::Config;
 use crate::estimator::input::{
     InputRole, PerInput, Sample, SensorReading, Switches, VehicleStatus,
 };
+use crate::estimator::mass_properties::MassProperties;
 use crate::frame::Timestamped;
 use crate::normal::Ziggurat;
-use manoeuvre::{Manoeuvre, road_specific_force};
-use ride_model::{Chassis, HEAVE, PITCH, ROLL, RideInputs, RideState, SprungBody};
+use manoeuvre::{Manoeuvre, STANDARD_GRAVITY_MPS2, road_specific_force};
+use ride_model::{BodyLoad, Chassis, HEAVE, PITCH, ROLL, RideInputs, RideState, SprungBody};
 use road::{Components, RoadProfile, Track};
-use scenario::RoadClass;
+use scenario::{Belt, LoadChange, RoadClass};
 pub use scenario::{Scenario, ScenarioError};
 use sensors::{SIMULATED, STEP_NS, SensorSettings};
 use truth::{Loading, Truth, TruthPhase};
@@ -93,8 +94,180 @@ fn rng_for(seed: u64, stream: Stream) -> ChaCha8Rng {
 #[derive(Debug, Clone, PartialEq)]
 struct Phase {
     body: SprungBody,
-    /// Transfer window from the previous phase's body, s.
-    transfer_s: Option<(f64, f64)>,
+    /// How the load got there from the previous phase's.
+    transfer: Option<Transfer>,
+}
+
+/// A load change's climb window: what stays put and what moves.
+#[derive(Debug, Clone, PartialEq)]
+struct Transfer {
+    /// The climb window, s.
+    window_s: (f64, f64),
+    /// The sprung body less everything that moves (what both phases share).
+    staying: MassProperties,
+    movers: Vec<Mover>,
+}
+
+/// How a person climbs in or out; luggage is lifted over the tailgate sill.
+///
+/// In "boarding time" τ ∈ [0, 1] over the mover's window (a person leaving
+/// runs it backwards): the weight the body carries rises from nothing to the
+/// whole person while it bears on the sill (w = smoothstep(τ/0.4)), then it
+/// moves from the sill to the seat (smoothstep((τ − 0.3)/0.5)); from the
+/// moment the person swings in (τ = 0.3, or 0.2 of the window getting up to
+/// leave) they push on the body with a decaying oscillation, A·m·g·sin(2πf·s)
+/// ·e^(−s/τ_d), s the time since, tapered to nothing at the window's end.
+/// The suspension rocks with the sill load and bounces with the push, and
+/// the body goes on bouncing after the window on its own springs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Climb {
+    /// Weight fully on the body at this τ.
+    weight_until: f64,
+    /// The move from the sill to the place starts and ends at these τ.
+    move_from: f64,
+    move_until: f64,
+    /// Push amplitude, fraction of the mover's weight.
+    push: f64,
+}
+
+const PERSON_CLIMB: Climb = Climb {
+    weight_until: 0.4,
+    move_from: 0.3,
+    move_until: 0.8,
+    // Someone dropping into a seat pushes about a quarter of their weight
+    // (its first peak is some 22 % after the decay and taper).
+    push: 0.3,
+};
+const LUGGAGE_CLIMB: Climb = Climb {
+    weight_until: 0.3,
+    move_from: 0.3,
+    move_until: 0.9,
+    // A case set down and slid in: a small thud, no bounce to speak of.
+    push: 0.05,
+};
+/// Frequency of the push oscillation, Hz (a person settling into a seat).
+const PUSH_FREQUENCY_HZ: f64 = 1.8;
+/// Its decay time, s.
+const PUSH_DECAY_S: f64 = 0.7;
+/// The door sill below the seat's H-point, m (assumed).
+const SILL_BELOW_H_POINT_M: f64 = 0.15;
+
+fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+/// A person or a piece of luggage moved by a load change.
+#[derive(Debug, Clone, PartialEq)]
+struct Mover {
+    /// At its place (seat or compartment), sprung, ISO frame.
+    body: MassProperties,
+    /// Where its weight first bears on the body (boarding) or last leaves
+    /// it: the door sill beside the seat, the tailgate sill.
+    entry_m: Vector3<f64>,
+    boarding: bool,
+    climb: Climb,
+    /// Its part of the climb window, s.
+    window_s: (f64, f64),
+}
+
+impl Mover {
+    /// The share of its weight on the body, where it bears and the push
+    /// (downward, N) at `t_s`; `None` outside its window.
+    fn at(&self, t_s: f64) -> Option<(f64, Vector3<f64>, f64)> {
+        let (a, b) = self.window_s;
+        if t_s <= a || t_s >= b {
+            return None;
+        }
+        let u = (t_s - a) / (b - a);
+        let tau = if self.boarding { u } else { 1.0 - u };
+        let c = &self.climb;
+        let w = smoothstep(tau / c.weight_until);
+        let m = smoothstep((tau - c.move_from) / (c.move_until - c.move_from));
+        let point = self.entry_m + m * (self.body.cog_m - self.entry_m);
+        // Getting in, the push starts as the person swings in from the
+        // sill; getting out, as they rise from the seat.
+        let start = if self.boarding {
+            a + c.move_from * (b - a)
+        } else {
+            a + (1.0 - c.move_until) * (b - a)
+        };
+        let push = if t_s > start {
+            let s = t_s - start;
+            // Tapered over the last fifth, so that the push ends with the
+            // window and the body rings on by itself.
+            let taper = smoothstep((b - t_s) / (0.2 * (b - start)));
+            c.push
+                * self.body.mass_kg
+                * STANDARD_GRAVITY_MPS2
+                * libm::sin(2.0 * std::f64::consts::PI * PUSH_FREQUENCY_HZ * s)
+                * libm::exp(-s / PUSH_DECAY_S)
+                * taper
+        } else {
+            0.0
+        };
+        Some((w, point, push))
+    }
+}
+
+impl Transfer {
+    /// The sprung body at `t_s` within the window: what stays plus each
+    /// mover's carried share at the point where it bears, with its own
+    /// inertia scaled alike; outside its own window a mover is at its place
+    /// (boarding: once in) or gone.
+    fn body_at(&self, t_s: f64) -> SprungBody {
+        let mut parts = vec![self.staying];
+        for m in &self.movers {
+            match m.at(t_s) {
+                Some((w, point, _)) => parts.push(MassProperties {
+                    mass_kg: w * m.body.mass_kg,
+                    cog_m: point,
+                    inertia_kgm2: w * m.body.inertia_kgm2,
+                }),
+                None => {
+                    let there = if m.boarding {
+                        t_s >= m.window_s.1
+                    } else {
+                        t_s <= m.window_s.0
+                    };
+                    if there {
+                        parts.push(m.body);
+                    }
+                }
+            }
+        }
+        sprung_body(&MassProperties::combine(&parts))
+    }
+
+    fn load_at(&self, t_s: f64) -> BodyLoad {
+        let mut load = BodyLoad::default();
+        for m in &self.movers {
+            if let Some((_, point, push)) = m.at(t_s)
+                && push != 0.0
+            {
+                load.add(push, point.x, point.y);
+            }
+        }
+        load
+    }
+}
+
+fn sprung_body(s: &MassProperties) -> SprungBody {
+    SprungBody {
+        mass_kg: s.mass_kg,
+        cog_m: s.cog_m,
+        ixx_kgm2: s.inertia_kgm2[(0, 0)],
+        iyy_kgm2: s.inertia_kgm2[(1, 1)],
+    }
+}
+
+/// A load change's doors: open from `open_s` to `close_s`, the switches
+/// shown (indices into `can.vehicle_status.doors`; `None`: all of them).
+#[derive(Debug, Clone, PartialEq)]
+struct DoorUse {
+    open_s: f64,
+    close_s: f64,
+    switches: Option<Vec<usize>>,
 }
 
 /// One scenario on one vehicle, ready to run.
@@ -106,7 +279,7 @@ pub struct Simulation {
     manoeuvre: Manoeuvre,
     road: RoadProfile,
     phases: Vec<Phase>,
-    doors_s: Vec<(f64, f64)>,
+    doors: Vec<DoorUse>,
     truth: Truth,
     sensors: SensorSettings,
     imu_point_m: Vector3<f64>,
@@ -116,6 +289,9 @@ pub struct Simulation {
     normal: Ziggurat,
     /// How many per-door switches the configuration maps.
     door_count: usize,
+    /// Each mapped belt's buckle over the drive, in the configuration's
+    /// order: (from s, latched), in time order, the first from 0.
+    belts: Vec<Vec<(f64, bool)>>,
 }
 
 impl Simulation {
@@ -141,37 +317,35 @@ impl Simulation {
 
         let mut phases = Vec::new();
         let mut truth_phases = Vec::new();
-        let mut doors_s = Vec::new();
+        let mut doors = Vec::new();
         for k in 0..=scenario.load_change.len() {
             let (occupants, luggage) = scenario.load_after(k.checked_sub(1));
             let loading = Loading::compose(config, &occupants, &luggage, scenario.fuel_level_l)?;
-            let s = &loading.sprung;
-            let body = SprungBody {
-                mass_kg: s.mass_kg,
-                cog_m: s.cog_m,
-                ixx_kgm2: s.inertia_kgm2[(0, 0)],
-                iyy_kgm2: s.inertia_kgm2[(1, 1)],
-            };
-            let (transfer_s, t_start, t_door_open) = match k.checked_sub(1) {
+            let body = sprung_body(&loading.sprung);
+            let (transfer, t_start, t_door_open) = match k.checked_sub(1) {
                 None => (None, 0.0, None),
                 Some(i) => {
                     let c = &scenario.load_change[i];
-                    let d = c.door_closes_s - c.door_opens_s;
-                    doors_s.push((c.door_opens_s, c.door_closes_s));
+                    doors.push(DoorUse {
+                        open_s: c.door_opens_s,
+                        close_s: c.door_closes_s,
+                        switches: door_switches(config, c, i)?,
+                    });
                     (
-                        Some((c.door_opens_s + 0.25 * d, c.door_opens_s + 0.75 * d)),
+                        Some(transfer(config, scenario, i)?),
                         c.door_closes_s,
                         Some(c.door_opens_s),
                     )
                 }
             };
-            phases.push(Phase { body, transfer_s });
+            phases.push(Phase { body, transfer });
             truth_phases.push(TruthPhase {
                 t_start,
                 t_door_open,
                 values: loading.values(),
             });
         }
+        let belts = belt_timelines(config, scenario, &phases)?;
         let truth = Truth {
             scenario: scenario.name.clone(),
             t0_s: None,
@@ -220,7 +394,7 @@ impl Simulation {
             manoeuvre,
             road,
             phases,
-            doors_s,
+            doors,
             truth,
             sensors,
             imu_point_m,
@@ -231,6 +405,7 @@ impl Simulation {
             seed: scenario.seed,
             normal: Ziggurat::new(),
             door_count: config.can.vehicle_status.doors.len(),
+            belts,
         };
         let body = sim.body_at(0.0);
         sim.initial = sim
@@ -287,32 +462,44 @@ impl Simulation {
             .tyre_n
     }
 
-    /// The sprung body at `t_s`: a phase's, or during a load change a linear
-    /// blend of mass, first moment and moments of inertia over the middle
-    /// half of the door-open interval.
+    /// The sprung body at `t_s`: a phase's, exactly, outside the climb
+    /// windows; within one, what stays plus the movers' shares where they
+    /// bear (see [`Climb`]).
     #[must_use]
     pub fn body_at(&self, t_s: f64) -> SprungBody {
         let mut body = self.phases[0].body;
         for p in &self.phases[1..] {
-            let Some((a, b)) = p.transfer_s else { continue };
+            let Some(tr) = &p.transfer else { continue };
+            let (a, b) = tr.window_s;
             if t_s >= b {
                 body = p.body;
             } else if t_s > a {
-                let w = (t_s - a) / (b - a);
-                let mass = (1.0 - w) * body.mass_kg + w * p.body.mass_kg;
-                let moment =
-                    (1.0 - w) * body.mass_kg * body.cog_m + w * p.body.mass_kg * p.body.cog_m;
-                body = SprungBody {
-                    mass_kg: mass,
-                    cog_m: moment / mass,
-                    ixx_kgm2: (1.0 - w) * body.ixx_kgm2 + w * p.body.ixx_kgm2,
-                    iyy_kgm2: (1.0 - w) * body.iyy_kgm2 + w * p.body.iyy_kgm2,
-                };
+                return tr.body_at(t_s);
             } else {
                 break;
             }
         }
         body
+    }
+
+    /// The pushes of people climbing in or out at `t_s` (none outside the
+    /// climb windows).
+    #[must_use]
+    pub fn body_load_at(&self, t_s: f64) -> BodyLoad {
+        self.phases
+            .iter()
+            .filter_map(|p| p.transfer.as_ref())
+            .find(|tr| t_s > tr.window_s.0 && t_s < tr.window_s.1)
+            .map_or_else(BodyLoad::default, |tr| tr.load_at(t_s))
+    }
+
+    /// The climb window of each load change, s.
+    #[must_use]
+    pub fn climb_windows_s(&self) -> Vec<(f64, f64)> {
+        self.phases
+            .iter()
+            .filter_map(|p| p.transfer.as_ref().map(|t| t.window_s))
+            .collect()
     }
 
     /// Road inputs and quasi-steady specific force at `t_s`.
@@ -331,13 +518,53 @@ impl Simulation {
             road_m: samples.map(|(z, _)| z),
             road_rate_mps: samples.map(|(_, slope)| slope * m.speed_mps),
             specific_force_road_mps2: road_specific_force(&m),
+            body_load: self.body_load_at(t_s),
         }
     }
 
     /// Whether a door is open at `t_s`.
     #[must_use]
     pub fn door_open(&self, t_s: f64) -> bool {
-        self.doors_s.iter().any(|(o, c)| t_s >= *o && t_s < *c)
+        self.doors
+            .iter()
+            .any(|d| t_s >= d.open_s && t_s < d.close_s)
+    }
+
+    /// Each mapped door's switch at `t_s`, in the configuration's order: on
+    /// for the doors a load change names while its door is open, and for
+    /// every door while a change that names none is open.
+    #[must_use]
+    pub fn door_switches(&self, t_s: f64) -> Vec<bool> {
+        let mut on = vec![false; self.door_count];
+        for d in &self.doors {
+            if t_s >= d.open_s && t_s < d.close_s {
+                match &d.switches {
+                    None => on.fill(true),
+                    Some(ix) => {
+                        for &i in ix {
+                            on[i] = true;
+                        }
+                    }
+                }
+            }
+        }
+        on
+    }
+
+    /// Each mapped belt's buckle switch at `t_s`, in the configuration's
+    /// order.
+    #[must_use]
+    pub fn belts_latched(&self, t_s: f64) -> Vec<bool> {
+        self.belts
+            .iter()
+            .map(|events| {
+                events
+                    .iter()
+                    .take_while(|(from, _)| *from <= t_s)
+                    .last()
+                    .is_some_and(|(_, latched)| *latched)
+            })
+            .collect()
     }
 
     /// The sensor samples of the whole drive in time order, stamped from
@@ -389,6 +616,228 @@ impl Simulation {
     pub fn samples(&self, start_epoch_ns: u64) -> Vec<Timestamped<SensorReading>> {
         self.run(start_epoch_ns).collect()
     }
+}
+
+/// The door switches a load change shows: the indices of its `doors` in
+/// `can.vehicle_status.doors`, or `None` (all) when it names none.
+fn door_switches(
+    config: &Config,
+    change: &LoadChange,
+    index: usize,
+) -> Result<Option<Vec<usize>>, SimError> {
+    let Some(names) = &change.doors else {
+        return Ok(None);
+    };
+    let mapped = &config.can.vehicle_status.doors;
+    names
+        .iter()
+        .map(|name| {
+            mapped
+                .iter()
+                .position(|d| d.signal == *name)
+                .ok_or_else(|| SimError::Invalid {
+                    key: format!("load_change[{index}].doors"),
+                    reason: if mapped.is_empty() {
+                        format!("{name}: the configuration maps no per-door switches")
+                    } else {
+                        format!(
+                            "{name} is not a door of the configuration (one of {})",
+                            mapped
+                                .iter()
+                                .map(|d| d.signal.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        )
+                    },
+                })
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map(Some)
+}
+
+/// The door a person uses to reach `seat` in a load change: the first of
+/// the change's `doors` that serves it (an error if none does), or without
+/// `doors` the first mapped door that does (if any).
+fn door_for<'c>(
+    config: &'c Config,
+    change: &LoadChange,
+    index: usize,
+    point: &str,
+) -> Result<Option<&'c crate::config::DoorConfig>, SimError> {
+    let mapped = &config.can.vehicle_status.doors;
+    let serves = |d: &&crate::config::DoorConfig| d.serves.iter().any(|s| s == point);
+    match &change.doors {
+        None => Ok(mapped.iter().find(serves)),
+        Some(names) => names
+            .iter()
+            .filter_map(|n| mapped.iter().find(|d| d.signal == *n))
+            .find(serves)
+            .map(Some)
+            .ok_or_else(|| SimError::Invalid {
+                key: format!("load_change[{index}].doors"),
+                reason: format!("none of {} serves {point}", names.join(", ")),
+            }),
+    }
+}
+
+/// The load change `index` as a climb: what stays, who and what moves, and
+/// where each bears first.
+fn transfer(config: &Config, scenario: &Scenario, index: usize) -> Result<Transfer, SimError> {
+    let change = &scenario.load_change[index];
+    let window_s = change.climb_window_s();
+    let (before, luggage_before) = scenario.load_after(index.checked_sub(1));
+    let mut stayers = before.clone();
+    for seat in &change.leave {
+        stayers.set(seat, None);
+    }
+    let staying_luggage = if change.unload_luggage {
+        Vec::new()
+    } else {
+        luggage_before.clone()
+    };
+    let staying = Loading::compose(config, &stayers, &staying_luggage, scenario.fuel_level_l)?;
+    let half_width = config.vehicle.interior_half_width_m;
+    let mut movers = Vec::new();
+    let mut person = |seat: &str, p: &scenario::Person, boarding: bool| {
+        let key = || format!("load_change[{index}]");
+        let sc = config
+            .allocation
+            .seats
+            .get(seat)
+            .ok_or_else(|| SimError::Invalid {
+                key: key(),
+                reason: format!(
+                    "{seat} is not a seat of the vehicle (one of {})",
+                    config.allocation.seat_names().join(", ")
+                ),
+            })?;
+        let h = sc.h_point_m.to_iso();
+        let door = door_for(config, change, index, seat)?;
+        // The sill on the seat's side; a centre seat's on its door's side
+        // (the mean side of the seats the door serves), else the left.
+        let door_side = door.map_or(0.0, |d| {
+            d.serves
+                .iter()
+                .filter_map(|s| config.allocation.seats.get(s))
+                .map(|s| s.h_point_m.to_iso().y)
+                .sum::<f64>()
+        });
+        let side = if h.y.abs() > 0.05 {
+            h.y.signum()
+        } else if door_side.abs() > 1e-9 {
+            door_side.signum()
+        } else {
+            1.0
+        };
+        let body = truth::occupant_body(config, seat, p).expect("a seat of the vehicle");
+        movers.push(Mover {
+            body,
+            entry_m: Vector3::new(h.x, side * half_width, h.z - SILL_BELOW_H_POINT_M),
+            boarding,
+            climb: PERSON_CLIMB,
+            window_s,
+        });
+        Ok::<(), SimError>(())
+    };
+    for seat in &change.leave {
+        let p = before.get(seat).expect("validated: the seat is taken");
+        person(seat, p, false)?;
+    }
+    for (seat, p) in change.board.iter() {
+        person(seat, p, true)?;
+    }
+    let mut luggage: Vec<(&scenario::LuggageItem, bool)> = Vec::new();
+    if change.unload_luggage {
+        luggage.extend(luggage_before.iter().map(|l| (l, false)));
+    }
+    luggage.extend(change.load_luggage.iter().map(|l| (l, true)));
+    if !luggage.is_empty() {
+        door_for(config, change, index, crate::config::LUGGAGE)?;
+    }
+    // Pieces of luggage go one after another, each over its share of the
+    // window, lifted over the tailgate sill at the back of the compartment.
+    let l = &config.allocation.luggage;
+    let floor = l.floor_center_m.to_iso();
+    let n = luggage.len() as f64;
+    let (a, b) = window_s;
+    for (j, (item, boarding)) in luggage.into_iter().enumerate() {
+        let body = truth::luggage_body(config, item).map_err(|reason| SimError::Invalid {
+            key: format!("load_change[{index}]"),
+            reason,
+        })?;
+        let j = j as f64;
+        movers.push(Mover {
+            body,
+            entry_m: floor
+                + Vector3::new(-l.box_m[0] / 2.0, item.position_m[1], item.size_m[2] / 2.0),
+            boarding,
+            climb: LUGGAGE_CLIMB,
+            window_s: (a + j / n * (b - a), a + (j + 1.0) / n * (b - a)),
+        });
+    }
+    Ok(Transfer {
+        window_s,
+        staying: staying.sprung,
+        movers,
+    })
+}
+
+/// Each mapped belt's buckle over the drive: latched from the start for a
+/// buckled occupant and behind a `buckled_empty` seat; unlatched when the
+/// door opens for someone leaving; latched at the end of the climb window
+/// for someone buckled boarding.
+fn belt_timelines(
+    config: &Config,
+    scenario: &Scenario,
+    phases: &[Phase],
+) -> Result<Vec<Vec<(f64, bool)>>, SimError> {
+    let belts = config
+        .can
+        .seat_belts
+        .as_ref()
+        .map_or(&[][..], |b| b.belts.as_slice());
+    for seat in &scenario.buckled_empty {
+        if !belts.iter().any(|b| b.seat == *seat) {
+            return Err(SimError::Invalid {
+                key: "buckled_empty".into(),
+                reason: format!(
+                    "{seat} has no belt switch in can.seat_belts (belts of: {})",
+                    belts
+                        .iter()
+                        .map(|b| b.seat.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            });
+        }
+    }
+    Ok(belts
+        .iter()
+        .map(|belt| {
+            let seat = belt.seat.as_str();
+            let start = scenario.buckled_empty.iter().any(|s| s == seat)
+                || scenario
+                    .occupants
+                    .get(seat)
+                    .is_some_and(|p| p.belt == Belt::Buckled);
+            let mut events = vec![(0.0, start)];
+            for (change, phase) in scenario.load_change.iter().zip(&phases[1..]) {
+                if change.leave.iter().any(|s| s == seat) {
+                    events.push((change.door_opens_s, false));
+                }
+                if let Some(p) = change.board.get(seat)
+                    && p.belt == Belt::Buckled
+                {
+                    let end = phase
+                        .transfer
+                        .as_ref()
+                        .map_or(change.door_closes_s, |t| t.window_s.1);
+                    events.push((end, true));
+                }
+            }
+            events
+        })
+        .collect())
 }
 
 /// A sample waiting for its turn (jittered stamps can cross).
@@ -472,13 +921,20 @@ impl SensorStream<'_> {
                 continue;
             }
             // Draw drops, jitter and noise for every frame sent, lost or not,
-            // so that one setting does not shift the others' draws.
-            let dropped = self.drops.random::<f64>() < settings.frame_drop_probability;
-            let jitter = if settings.jitter_ns > 0 {
-                let j = settings.jitter_ns as i64;
-                self.jitter.random_range(-j..=j)
+            // so that one setting does not shift the others' draws. Belt
+            // frames draw nothing, are never lost and keep their stamps, so
+            // that simulating them leaves every other frame's bits alone.
+            let (dropped, jitter) = if role == InputRole::SeatBelts {
+                (false, 0)
             } else {
-                0
+                let dropped = self.drops.random::<f64>() < settings.frame_drop_probability;
+                let jitter = if settings.jitter_ns > 0 {
+                    let j = settings.jitter_ns as i64;
+                    self.jitter.random_range(-j..=j)
+                } else {
+                    0
+                };
+                (dropped, jitter)
             };
             let sample = match role {
                 InputRole::Suspension => {
@@ -507,12 +963,12 @@ impl SensorStream<'_> {
                         specific_force_mps2: out,
                     }
                 }
-                InputRole::SeatBelts => unreachable!("belts are not simulated"),
+                InputRole::SeatBelts => {
+                    Sample::SeatBelts(Switches::from_states(&sim.belts_latched(t)))
+                }
                 InputRole::VehicleStatus => {
                     let door_open = sim.door_open(t);
-                    // Until scenarios name the doors used, every mapped door
-                    // shows the state of "any door".
-                    let doors = Switches::from_states(&vec![door_open; sim.door_count]);
+                    let doors = Switches::from_states(&sim.door_switches(t));
                     Sample::VehicleStatus(VehicleStatus {
                         speed_mps: sim.manoeuvre.speed_mps(t),
                         door_open,
@@ -575,6 +1031,7 @@ impl Iterator for SensorStream<'_> {
 mod tests {
     use super::*;
     use crate::sim::manoeuvre::STANDARD_GRAVITY_MPS2 as G;
+    use std::collections::BTreeMap;
 
     const EPOCH: u64 = 1_700_000_000_000_000_000;
 
@@ -924,7 +1381,7 @@ mod tests {
                 }
                 Sample::Acceleration { .. } => counts[1] += 1,
                 Sample::VehicleStatus(_) => counts[2] += 1,
-                Sample::SeatBelts(_) => unreachable!("not simulated"),
+                Sample::SeatBelts(_) => {}
             }
         }
         // 6001 suspension and IMU frames and 601 status frames sent, 2 % lost.
@@ -983,19 +1440,417 @@ mod tests {
         assert!(json["inertia_xx"].is_number() && json["cog_x"].is_number());
     }
 
-    /// Every scenario in tests/scenarios parses, builds, and simulates with
-    /// finite samples in time order at the configured rates. (Reads the
-    /// files, so a test-only I/O.) The drive is simulated in full.
+    /// An empty car parked on a smooth road, boarded in three changes: both
+    /// rear doors at once (rear left buckled, rear right unbuckled, climb
+    /// 2 s), the driver through a change that names no door, the luggage
+    /// through the tailgate; rear centre's belt latched behind the empty seat.
+    fn boarding_scenario() -> Scenario {
+        scenario(&format!(
+            "duration_s = 30\nbuckled_empty = [\"rear_center\"]\n[road]\nclass = \"smooth\"\n\
+             [[load_change]]\ndoor_opens_s = 2\ndoor_closes_s = 7\nclimb_s = 2\n\
+             doors = [\"DoorOpenRL\", \"DoorOpenRR\"]\n\
+             [load_change.board.rear_left]\nmass_kg = 80\nstature_m = 1.8\nsex = \"male\"\n\
+             [load_change.board.rear_right]\nmass_kg = 60\nstature_m = 1.65\nsex = \"female\"\nbelt = \"unbuckled\"\n\
+             [[load_change]]\ndoor_opens_s = 10\ndoor_closes_s = 14\n\
+             [load_change.board.driver]\nmass_kg = 75\nstature_m = 1.75\nsex = \"male\"\n\
+             [[load_change]]\ndoor_opens_s = 17\ndoor_closes_s = 20\ndoors = [\"TailgateOpen\"]\n\
+             [[load_change.load_luggage]]\nmass_kg = 20\nsize_m = [0.6, 0.4, 0.3]\n\
+             [[load_change.load_luggage]]\nmass_kg = 10\nsize_m = [0.4, 0.3, 0.2]\nposition_m = [0.2, 0.3, 0]\n{QUIET}"
+        ))
+    }
+
+    /// Per-door switches: on only for the doors a change names, while its
+    /// door is open (10 Hz status frames, none lost: 50 frames in [2, 7) s,
+    /// 40 in [10, 14), 30 in [17, 20)); a change that names no door shows
+    /// them all, as "any door" (120 frames). Counted exactly.
+    #[test]
+    fn door_switches_follow_the_named_doors() {
+        let sim = Simulation::new(&Config::reference(), &boarding_scenario()).unwrap();
+        let mut any = 0;
+        let mut per_door = [0usize; 5];
+        let mut status = 0;
+        for s in sim.run(EPOCH) {
+            if let Sample::VehicleStatus(v) = s.value.sample {
+                status += 1;
+                any += usize::from(v.door_open);
+                for (n, on) in per_door.iter_mut().zip(v.doors.states()) {
+                    *n += usize::from(on);
+                }
+            }
+        }
+        assert_eq!(status, 300);
+        assert_eq!(any, 120);
+        // FL, FR, RL, RR, tailgate.
+        assert_eq!(per_door, [40, 40, 90, 90, 70]);
+    }
+
+    /// Belt switches at 10 Hz from 5 ms (300 frames in 30 s, none lost):
+    /// rear left latches at the end of its climb window (2 s centred in
+    /// [2, 7] s: 5.5 s, so 245 frames), the driver at 13 s (middle half of
+    /// [10, 14]: 170 frames), rear right never (unbuckled), rear centre in
+    /// every frame (buckled behind the empty seat), the front passenger's
+    /// seat is empty. Someone leaving unlatches when the door opens: in the
+    /// mid-drive load change below, rear right's door opens at 10 s, so 100
+    /// of 400 frames, the driver's in all 400.
+    #[test]
+    fn belts_latch_and_unlatch_with_the_occupants() {
+        let count = |sim: &Simulation| {
+            let mut n = 0;
+            let mut latched = [0usize; 5];
+            let mut alive = Vec::new();
+            for s in sim.run(EPOCH) {
+                if let Sample::SeatBelts(b) = s.value.sample {
+                    n += 1;
+                    alive.push(s.value.alive_counter.unwrap());
+                    for (k, on) in latched.iter_mut().zip(b.states()) {
+                        *k += usize::from(on);
+                    }
+                }
+            }
+            assert!(alive.iter().enumerate().all(|(i, a)| *a == i as u64));
+            (n, latched)
+        };
+        let sim = Simulation::new(&Config::reference(), &boarding_scenario()).unwrap();
+        assert_eq!(count(&sim), (300, [170, 0, 245, 300, 0]));
+        let leaving = format!(
+            "duration_s = 40\n[road]\nclass = \"smooth\"\n\
+             [occupants.driver]\nmass_kg = 80\nstature_m = 1.8\nsex = \"male\"\n\
+             [occupants.rear_right]\nmass_kg = 90\nstature_m = 1.85\nsex = \"male\"\n\
+             [[load_change]]\ndoor_opens_s = 10\ndoor_closes_s = 16\nleave = [\"rear_right\"]\n{QUIET}"
+        );
+        let sim = Simulation::new(&Config::reference(), &scenario(&leaving)).unwrap();
+        assert_eq!(count(&sim), (400, [400, 0, 0, 0, 100]));
+        // Without belts in the configuration, no belt frames.
+        let text = include_str!("../../config/inertiad.toml");
+        let (head, rest) = text.split_once("[can.seat_belts]").unwrap();
+        let tail = &rest[rest.find("[daemon]").unwrap()..];
+        let cfg = Config::from_toml_str(&format!("{head}{tail}"), "no-belts.toml").unwrap();
+        let mut s = boarding_scenario();
+        s.buckled_empty.clear();
+        let sim = Simulation::new(&cfg, &s).unwrap();
+        assert!(
+            sim.run(EPOCH)
+                .all(|x| !matches!(x.value.sample, Sample::SeatBelts(_)))
+        );
+    }
+
+    /// A door the configuration lacks, a door that does not serve the seat,
+    /// and buckled_empty on an occupied or unknown seat are refused with the
+    /// key and what the configuration has.
+    #[test]
+    fn unknown_doors_and_belts_are_refused() {
+        let cfg = Config::reference();
+        let mut s = boarding_scenario();
+        s.load_change[0].doors = Some(vec!["DoorOpenRL".into(), "SlidingDoor".into()]);
+        match Simulation::new(&cfg, &s) {
+            Err(SimError::Invalid { key, reason }) => {
+                assert_eq!(key, "load_change[0].doors");
+                assert!(
+                    reason.contains("SlidingDoor")
+                        && reason.contains(
+                            "DoorOpenFL, DoorOpenFR, DoorOpenRL, DoorOpenRR, TailgateOpen"
+                        ),
+                    "{reason}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        let mut s = boarding_scenario();
+        s.load_change[0].doors = Some(vec!["DoorOpenRL".into()]);
+        match Simulation::new(&cfg, &s) {
+            Err(SimError::Invalid { key, reason }) => {
+                assert_eq!(key, "load_change[0].doors");
+                assert!(reason.contains("serves rear_right"), "{reason}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let mut s = boarding_scenario();
+        s.buckled_empty = vec!["third_row_left".into()];
+        assert!(matches!(
+            Simulation::new(&cfg, &s),
+            Err(SimError::Invalid { key, .. }) if key == "buckled_empty"
+        ));
+        let text = "name = \"t\"\nseed = 5\nduration_s = 30\nbuckled_empty = [\"rear_left\"]\n\
+                    [road]\nclass = \"smooth\"\n\
+                    [[load_change]]\ndoor_opens_s = 2\ndoor_closes_s = 7\n\
+                    [load_change.board.rear_left]\nmass_kg = 80\nstature_m = 1.8\nsex = \"male\"\n";
+        match Scenario::from_toml_str(text, "t.toml") {
+            Err(ScenarioError::Invalid { key, .. }) => {
+                assert_eq!(key, "load_change[0].board.rear_left");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    /// Outside the climb windows the body is exactly the phase's, composed
+    /// here on its own from the scenario's load (bit for bit); just inside a
+    /// window it joins on within 1e-9 kg and 1e-9 m; 30 % into the rear
+    /// doors' window (both people at their sills carrying smoothstep(0.75) =
+    /// 0.84375 of their weight) the mass and the lateral COG are the hand
+    /// sums (1e-9), with the sills at ±interior_half_width_m.
+    #[test]
+    fn the_body_is_the_phase_body_outside_the_windows() {
+        let cfg = Config::reference();
+        let s = boarding_scenario();
+        let sim = Simulation::new(&cfg, &s).unwrap();
+        let phase = |k: Option<usize>| {
+            let (o, l) = s.load_after(k);
+            sprung_body(&Loading::compose(&cfg, &o, &l, None).unwrap().sprung)
+        };
+        let windows = sim.climb_windows_s();
+        assert_eq!(windows, vec![(3.5, 5.5), (11.0, 13.0), (17.75, 19.25)]);
+        let mut previous = None;
+        for (k, (a, b)) in windows.iter().copied().enumerate() {
+            let (before, after) = (phase(previous), phase(Some(k)));
+            for t in [a - 1.0, a - 1e-3, a] {
+                assert_eq!(sim.body_at(t), before, "{k} at {t}");
+            }
+            for t in [b, b + 1e-3, b + 1.0] {
+                assert_eq!(sim.body_at(t), after, "{k} at {t}");
+            }
+            assert_eq!(sim.body_load_at(a - 1e-3), BodyLoad::default());
+            assert_eq!(sim.body_load_at(b), BodyLoad::default());
+            let (x, y) = (sim.body_at(a + 1e-9), sim.body_at(b - 1e-9));
+            for (got, want) in [(x, before), (y, after)] {
+                assert!((got.mass_kg - want.mass_kg).abs() < 1e-9, "{k}");
+                assert!((got.cog_m - want.cog_m).amax() < 1e-9, "{k}");
+            }
+            previous = Some(k);
+        }
+        let e = phase(None);
+        let t = 3.5 + 0.3 * 2.0;
+        let w = 0.843_75;
+        let half = cfg.vehicle.interior_half_width_m;
+        let b = sim.body_at(t);
+        let m = e.mass_kg + w * (80.0 + 60.0);
+        assert!((b.mass_kg - m).abs() < 1e-9, "{} vs {m}", b.mass_kg);
+        let y = (e.mass_kg * e.cog_m.y + w * 80.0 * half - w * 60.0 * half) / m;
+        assert!((b.cog_m.y - y).abs() < 1e-9, "{} vs {y}", b.cog_m.y);
+    }
+
+    /// Where the weight first bears, checked by hand sums 30 % into a
+    /// window (smoothstep(0.75) = 0.84375 of the weight carried, still at
+    /// the sill, 1e-9 kg and m): a rear-centre passenger (y = 0) through the
+    /// left rear door bears at y = +interior_half_width_m, through the right
+    /// one at −interior_half_width_m, with no door named on the first mapped
+    /// door serving the seat (the left); luggage at the rear edge of the
+    /// compartment floor (x = −(3.60 + 1.00/2) m, ISO), carrying
+    /// smoothstep(0.3/0.3) = all its weight there at 30 % of its window.
+    #[test]
+    fn the_weight_bears_first_on_the_sill_of_the_door_used() {
+        let cfg = Config::reference();
+        let half = cfg.vehicle.interior_half_width_m;
+        let climb = |doors: &str| {
+            format!(
+                "duration_s = 12\n[road]\nclass = \"smooth\"\n\
+                 [[load_change]]\ndoor_opens_s = 2\ndoor_closes_s = 7\nclimb_s = 2\n{doors}\
+                 [load_change.board.rear_center]\nmass_kg = 70\nstature_m = 1.7\nsex = \"female\"\n{QUIET}"
+            )
+        };
+        let t = 3.5 + 0.3 * 2.0;
+        let w = 0.843_75;
+        for (doors, side) in [
+            ("doors = [\"DoorOpenRL\"]\n", 1.0),
+            ("doors = [\"DoorOpenRR\"]\n", -1.0),
+            ("", 1.0),
+        ] {
+            let sim = Simulation::new(&cfg, &scenario(&climb(doors))).unwrap();
+            let e = sim.body_at(0.0);
+            let b = sim.body_at(t);
+            let m = e.mass_kg + w * 70.0;
+            let y = (e.mass_kg * e.cog_m.y + w * 70.0 * side * half) / m;
+            assert!((b.mass_kg - m).abs() < 1e-9, "{doors}");
+            assert!(
+                (b.cog_m.y - y).abs() < 1e-9,
+                "{doors}: {} vs {y}",
+                b.cog_m.y
+            );
+        }
+        let lug = format!(
+            "duration_s = 12\n[road]\nclass = \"smooth\"\n\
+             [[load_change]]\ndoor_opens_s = 2\ndoor_closes_s = 7\nclimb_s = 2\ndoors = [\"TailgateOpen\"]\n\
+             [[load_change.load_luggage]]\nmass_kg = 20\nsize_m = [0.6, 0.4, 0.3]\n{QUIET}"
+        );
+        let sim = Simulation::new(&cfg, &scenario(&lug)).unwrap();
+        let (e, b) = (sim.body_at(0.0), sim.body_at(t));
+        let x = (e.mass_kg * e.cog_m.x + 20.0 * -(3.60 + 0.50)) / (e.mass_kg + 20.0);
+        assert!((b.mass_kg - e.mass_kg - 20.0).abs() < 1e-9);
+        assert!((b.cog_m.x - x).abs() < 1e-9, "{} vs {x}", b.cog_m.x);
+        // Through a door that does not reach the compartment: refused.
+        let side = lug.replace("TailgateOpen", "DoorOpenRL");
+        assert!(matches!(
+            Simulation::new(&cfg, &scenario(&side)),
+            Err(SimError::Invalid { key, reason })
+                if key == "load_change[0].doors" && reason.contains("serves luggage")
+        ));
+    }
+
+    /// The push of someone climbing in peaks between 20 and 30 % of their
+    /// weight and turns both ways (a bounce, not a step); luggage's stays
+    /// below 6 % of its weight.
+    #[test]
+    fn the_climbing_push_is_a_quarter_of_the_weight() {
+        let sim = Simulation::new(&Config::reference(), &boarding_scenario()).unwrap();
+        let extremes = |a: f64, b: f64| {
+            let (mut lo, mut hi) = (0.0f64, 0.0f64);
+            let mut t = a;
+            while t < b {
+                let d = sim.body_load_at(t).down_n;
+                lo = lo.min(d);
+                hi = hi.max(d);
+                t += 1e-3;
+            }
+            (lo, hi)
+        };
+        // The driver alone (75 kg) in [11, 13] s.
+        let (lo, hi) = extremes(11.0, 13.0);
+        let weight = 75.0 * G;
+        assert!(
+            hi > 0.2 * weight && hi < 0.3 * weight && lo < -0.08 * weight,
+            "{lo} {hi} of {weight}"
+        );
+        let (lo, hi) = extremes(17.75, 19.25);
+        assert!(hi < 0.06 * 20.0 * G && lo > -0.06 * 20.0 * G, "{lo} {hi}");
+    }
+
+    /// Someone climbing in rocks and bounces the car: the rear-left
+    /// compression (80 kg into rear left through its door, 2 s window) departs
+    /// from the straight line between the settled values before and after
+    /// the window by more than 2 mm, it turns up and down at least three
+    /// times from the window's start to 1 s after (the push oscillation),
+    /// the body goes on bouncing after the window (above 0.25 mm off the
+    /// settled value in the first second) and settles
+    /// (within 0.02 mm 3–4 s after). The settled values are read from the
+    /// samples 1 s before the window and 6 s after it.
+    #[test]
+    fn climbing_in_rocks_and_bounces_the_suspension() {
+        let body = format!(
+            "duration_s = 16\n[road]\nclass = \"smooth\"\n\
+             [[load_change]]\ndoor_opens_s = 2\ndoor_closes_s = 7\nclimb_s = 2\ndoors = [\"DoorOpenRL\"]\n\
+             [load_change.board.rear_left]\nmass_kg = 80\nstature_m = 1.8\nsex = \"male\"\n{QUIET}"
+        );
+        let sim = Simulation::new(&Config::reference(), &scenario(&body)).unwrap();
+        let rl: Vec<(f64, f64)> = sim
+            .samples(EPOCH)
+            .iter()
+            .filter_map(|s| match s.value.sample {
+                Sample::Suspension { compression_m } => {
+                    Some(((s.t_ns - EPOCH) as f64 * 1e-9, compression_m[2]))
+                }
+                _ => None,
+            })
+            .collect();
+        let (a, b) = (3.5, 5.5);
+        let at = |t: f64| rl.iter().find(|(x, _)| *x >= t - 1e-9).unwrap().1;
+        let (before, after) = (at(a - 1.0), at(b + 6.0));
+        assert!(after - before > 0.005, "{before} {after}");
+        let off = |from: f64, to: f64, reference: &dyn Fn(f64) -> f64| {
+            rl.iter()
+                .filter(|(t, _)| *t >= from && *t < to)
+                .map(|(t, c)| (c - reference(*t)).abs())
+                .fold(0.0, f64::max)
+        };
+        let line = |t: f64| before + (after - before) * (t - a) / (b - a);
+        let during = off(a, b, &line);
+        let settled = |_: f64| after;
+        let bounce = off(b, b + 1.0, &settled);
+        let tail = off(b + 3.0, b + 4.0, &settled);
+        // It goes up and down: turns (sign changes of the sample-to-sample
+        // step, steps below 1 µm ignored) from the window's start to 1 s
+        // after; a linear or smooth transfer would have none or one.
+        let window: Vec<f64> = rl
+            .iter()
+            .filter(|(t, _)| *t >= a && *t < b + 1.0)
+            .map(|(_, c)| *c)
+            .collect();
+        let mut turns = 0;
+        let mut last = 0.0f64;
+        for w in window.windows(2) {
+            let d = w[1] - w[0];
+            if d.abs() > 1e-6 {
+                if last != 0.0 && d.signum() != last.signum() {
+                    turns += 1;
+                }
+                last = d;
+            }
+        }
+        println!("during {during:.5} bounce {bounce:.5} tail {tail:.6} turns {turns}");
+        assert!(during > 0.002, "{during}");
+        assert!(turns >= 3, "{turns}");
+        assert!(bounce > 0.000_25, "{bounce}");
+        assert!(tail < 0.000_02, "{tail}");
+    }
+
+    /// Every scenario in tests/scenarios and tests/scenarios/boarding
+    /// parses, builds, and simulates with finite samples in time order at
+    /// the configured rates. (Reads the files, so a test-only I/O.) The
+    /// drive is simulated in full. The boarding drives start empty and end
+    /// with everyone aboard: their first phase is the empty car, their last
+    /// one carries every seat any change boards.
     #[test]
     fn every_scenario_file_simulates() {
+        let toml_in = |dir: &str| {
+            let mut paths: Vec<_> = std::fs::read_dir(dir)
+                .unwrap()
+                .map(|e| e.unwrap().path())
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            paths.sort();
+            paths
+        };
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenarios");
-        let mut paths: Vec<_> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect();
-        paths.sort();
+        let mut paths = toml_in(dir);
         assert!(paths.len() >= 13, "{} scenario files", paths.len());
+        let boarding = toml_in(&format!("{dir}/boarding"));
+        assert!(boarding.len() >= 11, "{} boarding files", boarding.len());
+        for path in &boarding {
+            let text = std::fs::read_to_string(path).unwrap();
+            let s = Scenario::from_toml_str(&text, "x").unwrap();
+            assert!(s.occupants.is_empty() && s.luggage.is_empty(), "{path:?}");
+            let t = Simulation::new(&Config::reference(), &s).unwrap().truth();
+            // The fuel above the empty data's 35 L at 0.745 kg/L.
+            let fuel = s.fuel_level_l.map_or(0.0, |l| (l - 35.0) * 0.745);
+            let mut payload = fuel;
+            let mut aboard: BTreeMap<String, f64> = BTreeMap::new();
+            for c in &s.load_change {
+                for seat in &c.leave {
+                    payload -= aboard.remove(seat).unwrap();
+                }
+                for (seat, p) in c.board.iter() {
+                    aboard.insert(seat.to_owned(), p.mass_kg);
+                    payload += p.mass_kg;
+                }
+                payload += c.load_luggage.iter().map(|l| l.mass_kg).sum::<f64>();
+            }
+            let (first, last) = (&t.phases[0].values, &t.values);
+            assert!((first.payload_mass - fuel).abs() < 1e-9, "{path:?}");
+            assert!((last.payload_mass - payload).abs() < 1e-9, "{path:?}");
+            for (seat, m) in &aboard {
+                assert_eq!(last.seats.get(seat), Some(*m), "{path:?} {seat}");
+            }
+            // Parked from the start until the last boarding door has shut.
+            let m = Manoeuvre::new(&s);
+            let boarded = s
+                .load_change
+                .iter()
+                .take_while(|c| c.leave.is_empty())
+                .map(|c| c.door_closes_s)
+                .fold(0.0, f64::max);
+            let mut t = 0.0;
+            while t <= boarded {
+                assert_eq!(m.speed_mps(t), 0.0, "{path:?} at {t}");
+                t += 0.1;
+            }
+            // Each change's load settled at least 1 s before the next door
+            // opens.
+            for w in s.load_change.windows(2) {
+                assert!(
+                    w[0].climb_window_s().1 + 1.0 <= w[1].door_opens_s,
+                    "{path:?}"
+                );
+            }
+        }
+        paths.extend(boarding);
         let cfg = Config::reference();
         for path in paths {
             let name = path.display().to_string();
@@ -1022,7 +1877,9 @@ mod tests {
                         .iter()
                         .all(|v| v.is_finite() && v.abs() < 40.0),
                     Sample::VehicleStatus(v) => v.speed_mps.is_finite(),
-                    Sample::SeatBelts(_) => false,
+                    Sample::SeatBelts(b) => {
+                        b.len() == cfg.can.seat_belts.as_ref().unwrap().belts.len()
+                    }
                 };
                 assert!(finite, "{name}: {sample:?}");
                 n += 1;
