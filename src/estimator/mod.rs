@@ -129,7 +129,8 @@ impl Estimator {
         // The filtered inputs are required roles: their cycle times exist.
         let cycle = |role| cycle_s[role].unwrap_or(0.01);
         let h0 = model.sprung_cog_height_m(model.empty());
-        let seat_evidence = SeatEvidence::new(config, model.allocation_points());
+        let e = model.empty().cog_m;
+        let seat_evidence = SeatEvidence::new(config, model.allocation_points(), [e.x, e.y]);
         Ok(Self {
             settings: config.estimator.state.clone(),
             limits: Limits::of(config),
@@ -229,11 +230,12 @@ impl Estimator {
                 }
                 if self.door_open && !door_open {
                     // Doors closed: whatever changed, changed; converge afresh.
-                    let observed = self.seat_evidence.observed_and_settled();
+                    let observed = self.seat_evidence.observed();
                     self.restart(t_s, StateReason::DoorOpen);
                     if observed {
-                        // Each change was seen and settled: the fast filters
-                        // already hold the new load (docs/seat-evidence.md 4).
+                        // Each change was seen and booked: once the last has
+                        // settled, the fast filters hold the new load
+                        // (docs/seat-evidence.md 4).
                         let hold = self.seat_evidence.observed_hold_time_s();
                         self.quick_valid_from_s = Some(t_s + hold);
                     }
@@ -469,6 +471,9 @@ impl Estimator {
             let belts = self
                 .seat_belts
                 .filter(|_| !self.stale(InputRole::SeatBelts, now_s));
+            if let Some(fuel_kg) = self.seat_evidence.measured_fuel_kg() {
+                self.model.set_measured_fuel_kg(fuel_kg);
+            }
             let evidence = self.seat_evidence.point_evidence(belts);
             // Priors that passed the configuration's checks stay valid when
             // multiplied by evidence; were they not, the old allocator stays.
@@ -521,11 +526,13 @@ impl Estimator {
         } else if self.door_open {
             (EstimateState::Converging, Some(StateReason::DoorOpen))
         } else if let Some(from) = self.quick_valid_from_s
+            && self.seat_evidence.observed()
             && self.restarted_s.is_some_and(|t| self.steady_since(t))
         {
-            if now_s >= from {
+            if now_s >= from && self.seat_evidence.observed_and_settled() {
                 (EstimateState::Valid, None)
             } else {
+                // A step still settling after the doors closed.
                 (EstimateState::Converging, Some(StateReason::DoorOpen))
             }
         } else if self
@@ -549,7 +556,10 @@ impl Estimator {
     /// not observable from a parked car (they look like a slope) and stay.
     fn calibrate_gravity(&mut self, now_s: f64, f: [f64; 3]) {
         let settled = self.settings.settle_time_s;
-        let parked = self.parked_since_s.is_some_and(|t| now_s - t >= settled);
+        // Parked with the doors shut, or with a door open but the load
+        // settled (boarding pauses: the body is still, g is g).
+        let parked = self.parked_since_s.is_some_and(|t| now_s - t >= settled)
+            || self.seat_evidence.settled_for_s(now_s) >= settled;
         let restarting = self.restarted_s.is_some_and(|t| now_s - t < settled);
         let Some(last) = self.last_update_s else {
             return;

@@ -408,6 +408,15 @@ impl VehicleModel {
         MassProperties::combine(&bodies[..n_seats + 3])
     }
 
+    /// Where the fuel is `"ignored"`: the fuel change from the empty data
+    /// that the empty vehicle's weighing showed (the boarding ledger,
+    /// docs/seat-evidence.md 2), taken as known from now on, kg.
+    pub fn set_measured_fuel_kg(&mut self, fuel_kg: f64) {
+        if self.fuel_mode == FuelMode::Ignored {
+            self.fuel_known_delta_kg = fuel_kg;
+        }
+    }
+
     /// Allocate with per-point evidence beside the priors (the boarding
     /// ledger and the belts, docs/seat-evidence.md): the allocator is
     /// rebuilt on the updated priors when the evidence changed. Without

@@ -6,17 +6,21 @@
 //! settled loads before and after). It is put on a set S of candidate
 //! points (those the open doors serve) by weighted least squares,
 //! m_S = (A_Sᵀ C⁻¹ A_S)⁻¹ A_Sᵀ C⁻¹ Δb with A_S's columns a_i = (1, x_i, y_i),
-//! choosing S by χ²(S) + [`PER_POINT_PENALTY`]·|S| (one person unless the
-//! moments need two) among the sets whose masses all have the step's sign
-//! and, for a removal, no more than each point holds.
+//! choosing S by χ²(S) + [`PER_POINT_PENALTY`]·| |S| − d | (d the number of
+//! doors open during the step, at least one: one body a door, unless the
+//! moments need another) among the sets whose masses all have the step's
+//! sign and, for a removal, no more than each point holds. The doors matter
+//! where the moments cannot tell: two children through both rear doors and
+//! one through either onto the rear centre give the same moments.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::estimator::allocation::{MAX_POINTS, PayloadMeasurement};
 
-/// χ² added per point a step is spread over: an extra person must explain
-/// the moments far better than one (about a 2.4σ improvement) to be taken.
+/// χ² added per point more or fewer than doors open: a person more than
+/// the doors suggest must explain the moments far better (about a 2.4σ
+/// improvement) to be taken.
 pub const PER_POINT_PENALTY: f64 = 6.0;
 
 /// At most this many points share one step (two or three people entering
@@ -37,6 +41,10 @@ pub struct Record {
 pub struct Ledger {
     /// Per point, in allocation order.
     pub records: Vec<Option<Record>>,
+    /// The fuel change from the empty data that the empty vehicle's
+    /// weighing showed, kg, where fuel is not an allocation point.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fuel_kg: Option<f64>,
 }
 
 /// What became of a step.
@@ -89,6 +97,7 @@ impl Ledger {
     pub fn unknown(n: usize) -> Self {
         Self {
             records: vec![None; n],
+            fuel_kg: None,
         }
     }
 
@@ -105,6 +114,7 @@ impl Ledger {
                     })
                 })
                 .collect(),
+            fuel_kg: None,
         }
     }
 
@@ -135,6 +145,7 @@ impl Ledger {
         step: &PayloadMeasurement,
         cov: &Matrix3<f64>,
         candidates: u32,
+        doors_open: usize,
         a: &[[f64; 3]],
         min_step_kg: f64,
     ) -> Attribution {
@@ -181,7 +192,7 @@ impl Ledger {
                 continue;
             }
             #[expect(clippy::cast_precision_loss, reason = "at most 3")]
-            let score = chi2 + PER_POINT_PENALTY * k as f64;
+            let score = chi2 + PER_POINT_PENALTY * k.abs_diff(doors_open.max(1)) as f64;
             if best.as_ref().is_none_or(|b| score < b.score) {
                 let put = set.iter().copied().zip(masses).collect();
                 best = Some(Fit { score, put, vars });
@@ -277,7 +288,7 @@ mod tests {
     fn one_boarder_goes_to_the_seat_at_the_steps_position() {
         let mut l = Ledger::empty(6, 0b11_1111, 1.0);
         let s = step(&[(2, 72.0)]);
-        let Attribution::Put(put) = l.book(&s, &cov(&s), 0b1100, &A, 8.0) else {
+        let Attribution::Put(put) = l.book(&s, &cov(&s), 0b1100, 1, &A, 8.0) else {
             panic!("booked");
         };
         assert_eq!(put.len(), 1);
@@ -295,7 +306,7 @@ mod tests {
     fn two_boarders_at_once_are_split_by_the_moment() {
         let mut l = Ledger::empty(6, 0b11_1111, 1.0);
         let s = step(&[(0, 80.0), (1, 65.0)]);
-        let Attribution::Put(put) = l.book(&s, &cov(&s), 0b11, &A, 8.0) else {
+        let Attribution::Put(put) = l.book(&s, &cov(&s), 0b11, 2, &A, 8.0) else {
             panic!("booked");
         };
         assert_eq!(put.len(), 2);
@@ -305,15 +316,29 @@ mod tests {
         );
     }
 
+    /// Two children through both rear doors at once (31 kg left, 26 kg
+    /// right): one child on the rear centre would give nearly the same
+    /// moments (χ² below 1), the two doors name the two outer seats.
+    #[test]
+    fn two_rear_doors_at_once_are_two_outer_seats() {
+        let mut l = Ledger::empty(6, 0b11_1111, 1.0);
+        let s = step(&[(2, 31.0), (4, 26.0)]);
+        let Attribution::Put(put) = l.book(&s, &cov(&s), 0b1_1100, 2, &A, 8.0) else {
+            panic!("booked");
+        };
+        assert_eq!(put.iter().map(|p| p.0).collect::<Vec<_>>(), [2, 4]);
+        assert!((put[0].1 - 31.0).abs() < 1e-6 && (put[1].1 - 26.0).abs() < 1e-6, "{put:?}");
+    }
+
     /// Someone leaves the rear right: the mass comes off that point, which
     /// is then empty; a removal from a point that holds nothing is refused.
     #[test]
     fn a_removal_takes_mass_off_the_point_it_leaves() {
         let mut l = Ledger::empty(6, 0b11_1111, 1.0);
         let s = step(&[(4, 90.0)]);
-        l.book(&s, &cov(&s), 0b1_1000, &A, 8.0);
+        l.book(&s, &cov(&s), 0b1_1000, 1, &A, 8.0);
         let out = step(&[(4, -90.0)]);
-        let Attribution::Put(put) = l.book(&out, &cov(&out), 0b1_1000, &A, 8.0) else {
+        let Attribution::Put(put) = l.book(&out, &cov(&out), 0b1_1000, 1, &A, 8.0) else {
             panic!("booked");
         };
         assert_eq!(put.len(), 1);
@@ -322,7 +347,7 @@ mod tests {
         assert!(l.records[4].expect("record").mass_kg.abs() < 1e-9);
         let again = step(&[(4, -90.0)]);
         assert_eq!(
-            l.book(&again, &cov(&again), 0b1_1000, &A, 8.0),
+            l.book(&again, &cov(&again), 0b1_1000, 1, &A, 8.0),
             Attribution::Unexplained
         );
     }
@@ -333,7 +358,7 @@ mod tests {
         let mut l = Ledger::empty(6, 0b11_1111, 1.0);
         let s = step(&[(5, 5.0)]);
         assert_eq!(
-            l.book(&s, &cov(&s), 0b10_0000, &A, 8.0),
+            l.book(&s, &cov(&s), 0b10_0000, 1, &A, 8.0),
             Attribution::Ignored
         );
         assert_eq!(l.total().0, 0.0);

@@ -16,8 +16,23 @@ use crate::estimator::allocation::{
     BeltReliability, MAX_POINTS, PayloadMeasurement, PointEvidence,
 };
 use crate::estimator::input::Switches;
-use ledger::{Attribution, Ledger, step_covariance};
+use ledger::{Attribution, Ledger, Record, step_covariance};
 use steps::{StepDetector, StepEvent, StepSettings};
+
+/// The fuel tank for the empty vehicle's weighing.
+#[derive(Debug, Clone, Copy)]
+struct Tank {
+    /// Its allocation point, when fuel is estimated.
+    point: Option<usize>,
+    /// The fuel change from the empty data the payload may hold, kg
+    /// (none when the level is known: it is in the payload already).
+    range_kg: [f64; 2],
+    /// Tank centre (x, y) in the points' frame, m.
+    at_m: [f64; 2],
+    /// Fuel is neither estimated nor known (`mode = "ignored"`): the empty
+    /// vehicle's weighing measures it.
+    measured: bool,
+}
 
 /// What the estimator must do after a step event.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,8 +63,10 @@ pub struct SeatEvidence {
     coverable: u32,
     /// (1, x_i, y_i) per point.
     columns: Vec<[f64; 3]>,
-    /// Fuel point index and its range (kg), when fuel is estimated.
-    fuel: Option<(usize, f64, f64, [f64; 2])>,
+    /// The empty vehicle's COG (x, y) in the points' frame, m.
+    empty_cog_m: [f64; 2],
+    /// The fuel tank as the empty vehicle's weighing sees it.
+    tank: Tank,
     detector: StepDetector,
     ledger: Ledger,
     /// Doors open at any time since the load last settled (bit k: door k).
@@ -58,6 +75,8 @@ pub struct SeatEvidence {
     any_open: bool,
     /// Every change since the doors opened was observed and booked.
     observed: bool,
+    /// Since when the load is settled (the detector's last settle).
+    settled_since_s: Option<f64>,
     /// The ledger was checked against a settled payload since it was
     /// restored (a restored ledger is checked before it is used).
     checked: bool,
@@ -66,7 +85,11 @@ pub struct SeatEvidence {
 impl SeatEvidence {
     /// From the configuration: door and belt maps, point positions.
     #[must_use]
-    pub fn new(config: &Config, points: &[crate::estimator::allocation::AllocationPoint]) -> Self {
+    pub fn new(
+        config: &Config,
+        points: &[crate::estimator::allocation::AllocationPoint],
+        empty_cog_m: [f64; 2],
+    ) -> Self {
         let names: Vec<&str> = points.iter().map(|p| p.name.as_str()).collect();
         let index = |name: &str| names.iter().position(|n| *n == name);
         let door_serves: Vec<u32> = config
@@ -87,15 +110,22 @@ impl SeatEvidence {
             .as_ref()
             .map(|b| b.belts.iter().filter_map(|b| index(&b.seat)).collect())
             .unwrap_or_default();
-        let fuel = (config.allocation.fuel.mode == FuelMode::Estimated)
-            .then(|| index(FUEL))
-            .flatten()
-            .map(|i| {
-                let [lo, hi] = config.allocation.fuel.delta_range_kg();
-                (i, lo, hi, [points[i].x_m, points[i].y_m])
-            });
+        let f = &config.allocation.fuel;
+        let at = f.tank_center_m.to_iso();
+        let [lo, hi] = f.delta_range_kg();
+        let tank = Tank {
+            point: (f.mode == FuelMode::Estimated).then(|| index(FUEL)).flatten(),
+            // A known level is in the payload already.
+            range_kg: if f.mode == FuelMode::Known {
+                [0.0, 0.0]
+            } else {
+                [lo, hi]
+            },
+            at_m: [at.x, at.y],
+            measured: f.mode == FuelMode::Ignored,
+        };
         let coverable = (0..points.len())
-            .filter(|&i| fuel.is_none_or(|(f, ..)| f != i))
+            .filter(|&i| tank.point != Some(i))
             .fold(0, |m, i| m | 1 << i);
         let s = config.estimator.seat_evidence.clone();
         Self {
@@ -111,12 +141,14 @@ impl SeatEvidence {
             belt_point,
             coverable,
             columns: points.iter().map(|p| [1.0, p.x_m, p.y_m]).collect(),
-            fuel,
+            empty_cog_m,
+            tank,
             ledger: Ledger::unknown(points.len()),
             doors_seen: 0,
             doors_now: 0,
             any_open: false,
             observed: false,
+            settled_since_s: None,
             checked: true,
         }
     }
@@ -148,6 +180,7 @@ impl SeatEvidence {
     pub fn interrupt(&mut self) {
         self.detector.reset();
         self.observed = false;
+        self.settled_since_s = None;
     }
 
     /// The per-door switches and the "any door" flag as reported.
@@ -157,11 +190,13 @@ impl SeatEvidence {
             .fold(0, |m, k| m | 1 << k);
         let open = any_open || now != 0;
         if !self.any_open && open {
-            // Doors open: from here on, every change must be seen.
+            // Doors open: from here on, every change must be seen. Doors
+            // opened as the car stops, before the load has settled, are
+            // fine: the first settled load is checked against the ledger.
             self.observed = self.enabled
                 && self.ledger.any_known()
                 && self.checked
-                && self.detector.settled_m().is_some();
+                && !self.detector.changing();
         }
         self.any_open = open;
         self.doors_now = now;
@@ -173,6 +208,23 @@ impl SeatEvidence {
     #[must_use]
     pub fn observed_hold_time_s(&self) -> f64 {
         self.settings.observed_hold_time_s
+    }
+
+    /// Whether every change since the doors last opened was seen and booked
+    /// (the last may still be settling).
+    #[must_use]
+    pub fn observed(&self) -> bool {
+        self.observed
+    }
+
+    /// How long the load has been settled at `now_s`, s (0 while it moves,
+    /// when the ledger is off or the vehicle is not parked).
+    #[must_use]
+    pub fn settled_for_s(&self, now_s: f64) -> f64 {
+        match (self.enabled, self.settled_since_s) {
+            (true, Some(t)) if self.detector.settled_m().is_some() => now_s - t,
+            _ => 0.0,
+        }
     }
 
     /// Whether every change since the doors last opened was observed live,
@@ -202,8 +254,12 @@ impl SeatEvidence {
                 }
                 Booked::Nothing
             }
-            Some(StepEvent::Started) => Booked::Nothing,
+            Some(StepEvent::Started) => {
+                self.settled_since_s = None;
+                Booked::Nothing
+            }
             Some(StepEvent::Settled { compression_m }) => {
+                self.settled_since_s = Some(t_s);
                 self.doors_seen = self.doors_now;
                 let Some(p) = payload(compression_m) else {
                     return Booked::Nothing;
@@ -211,6 +267,7 @@ impl SeatEvidence {
                 self.check_settled(&p)
             }
             Some(StepEvent::Step { before_m, after_m }) => {
+                self.settled_since_s = Some(t_s);
                 let (Some(before), Some(after)) = (payload(before_m), payload(after_m)) else {
                     self.observed = false;
                     return Booked::Nothing;
@@ -225,43 +282,75 @@ impl SeatEvidence {
     /// A first settled load: the empty vehicle starts the ledger; a payload
     /// the ledger does not add up to means it missed something.
     fn check_settled(&mut self, p: &PayloadMeasurement) -> Booked {
-        if self.is_empty_vehicle(p, 0.0) {
-            let var = libm::pow(self.settings.step_mass_sigma_kg, 2.0);
-            self.ledger = Ledger::empty(self.columns.len(), self.coverable, var);
+        if let Some(fuel_kg) = self.empty_fit(p, false) {
+            self.start_empty(fuel_kg);
             self.checked = true;
             return Booked::StartedEmpty;
         }
-        let (total, _) = self.ledger.total();
-        if self.ledger.any_known() && !self.is_empty_vehicle(p, total) {
-            self.ledger.forget();
+        if self.ledger.any_known() && self.empty_fit(p, true).is_none() {
             self.checked = true;
-            return Booked::Forgot;
+            return self.forget();
         }
         self.checked = true;
         Booked::Nothing
     }
 
-    /// Whether `p`, less `booked_kg` on the seats, is only fuel (within the
-    /// fuel range) to `empty_payload_kg`, in mass and in moment (a mass at
-    /// the tank, not on a seat).
-    fn is_empty_vehicle(&self, p: &PayloadMeasurement, booked_kg: f64) -> bool {
+    /// The ledger from the empty vehicle, whose payload is a fuel change of
+    /// `fuel_kg` from the empty data: every seat and the luggage empty; the
+    /// fuel recorded on the fuel point where it is estimated, and kept for
+    /// the composition otherwise ([`SeatEvidence::measured_fuel_kg`]).
+    fn start_empty(&mut self, fuel_kg: f64) {
+        let var = libm::pow(self.settings.step_mass_sigma_kg, 2.0);
+        let mut ledger = Ledger::empty(self.columns.len(), self.coverable, var);
+        if let Some(i) = self.tank.point {
+            ledger.records[i] = Some(Record {
+                mass_kg: fuel_kg,
+                var_kg2: libm::pow(self.settings.empty_payload_kg, 2.0),
+            });
+        } else if self.tank.measured {
+            // The payload was weighed less the fuel measured before.
+            ledger.fuel_kg = Some(self.ledger.fuel_kg.unwrap_or(0.0) + fuel_kg);
+        }
+        self.ledger = ledger;
+    }
+
+    /// Whether `p` (less the ledger's records, with `with_ledger`) is the
+    /// empty vehicle: a fuel change f within the tank's range and a scale
+    /// error s of the weighing (an accelerometer bias not yet learned makes
+    /// every force a fraction too large; its mass sits at the empty
+    /// vehicle's COG), each point-like: m = f + s, M_x = f·x_tank + s·x_cog
+    /// solved for (f, s), then |s| and the moment left over within
+    /// `empty_payload_kg` (and that times 1 m). The fuel change, if so.
+    fn empty_fit(&self, p: &PayloadMeasurement, with_ledger: bool) -> Option<f64> {
         let tol = self.settings.empty_payload_kg;
-        let rest = p.mass_kg - booked_kg;
-        let (fuel_kg, tank) = match self.fuel {
-            Some((_, lo, hi, at)) => (rest.clamp(lo, hi), at),
-            None => (0.0, [0.0, 0.0]),
+        let (mut m, mut mx, mut my) = (p.mass_kg, p.moment_x_kgm, p.moment_y_kgm);
+        if with_ledger {
+            for (r, a) in self.ledger.records.iter().zip(&self.columns) {
+                if let Some(r) = r {
+                    m -= r.mass_kg;
+                    mx -= r.mass_kg * a[1];
+                    my -= r.mass_kg * a[2];
+                }
+            }
+        }
+        let [lo, hi] = self.tank.range_kg;
+        let (xt, yt) = (self.tank.at_m[0], self.tank.at_m[1]);
+        let (xc, yc) = (self.empty_cog_m[0], self.empty_cog_m[1]);
+        let f = if hi > lo && (xt - xc).abs() > 0.1 {
+            ((mx - m * xc) / (xt - xc)).clamp(lo, hi)
+        } else {
+            0.0
         };
-        if (rest - fuel_kg).abs() > tol {
-            return false;
-        }
-        if booked_kg != 0.0 {
-            // The ledger's own moments are not checked here: its total is.
-            return true;
-        }
-        let mx = p.moment_x_kgm - fuel_kg * tank[0];
-        let my = p.moment_y_kgm - fuel_kg * tank[1];
-        // A tolerance-sized mass half a metre away from the tank.
-        libm::hypot(mx, my) <= 0.5 * tol.max(1.0) + fuel_kg.abs() * 0.1
+        let s = m - f;
+        let left = libm::hypot(mx - f * xt - s * xc, my - f * yt - s * yc);
+        (s.abs() <= tol && left <= tol).then_some(f)
+    }
+
+    /// The fuel change from the empty data that the empty vehicle's
+    /// weighing showed, where fuel is not an allocation point, kg.
+    #[must_use]
+    pub fn measured_fuel_kg(&self) -> Option<f64> {
+        if self.enabled { self.ledger.fuel_kg } else { None }
     }
 
     fn book(&mut self, before: &PayloadMeasurement, after: &PayloadMeasurement) -> Booked {
@@ -302,15 +391,15 @@ impl SeatEvidence {
             self.settings.step_mass_sigma_rel,
             self.position_sigma_m,
         );
+        let doors_open = self.doors_seen.count_ones() as usize;
         match self
             .ledger
-            .book(&step, &cov, candidates, &self.columns, min_kg)
+            .book(&step, &cov, candidates, doors_open, &self.columns, min_kg)
         {
             Attribution::Put(put) => {
-                if self.is_empty_vehicle(after, 0.0) {
+                if let Some(fuel_kg) = self.empty_fit(after, false) {
                     // Everyone left: start clean rather than carry rounding.
-                    let var = libm::pow(self.settings.step_mass_sigma_kg, 2.0);
-                    self.ledger = Ledger::empty(self.columns.len(), self.coverable, var);
+                    self.start_empty(fuel_kg);
                 }
                 Booked::Put(put)
             }
