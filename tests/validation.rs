@@ -40,17 +40,60 @@ fn dbs() -> (Database, Database) {
     (input, output)
 }
 
-fn run(file: &str, allocator: AllocatorChoice) -> ScenarioResult {
+/// With belts (the simulator buckles every occupant), no boarding seen: no
+/// moment or COG error beyond this, %. The belts tell occupied from empty,
+/// not child from adult, so where eqs. (3)–(5) cannot separate the rear row
+/// from the boot (E, F) the prior still decides (docs/validation.md).
+const WITH_BELTS_LIMIT_PERCENT: f64 = 2.0;
+
+fn run(file: &str, allocator: AllocatorChoice, config: &Config) -> ScenarioResult {
     let path = format!("{}/tests/scenarios/{file}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap();
     let scenario = Scenario::from_toml_str(&text, &path).unwrap();
     let (input, output) = dbs();
-    run_scenario(&Config::reference(), &input, &output, &scenario, allocator).unwrap()
+    run_scenario(config, &input, &output, &scenario, allocator).unwrap()
+}
+
+/// The reference configuration without its door and belt signals: eqs.
+/// (3)–(5) alone, as the paper.
+fn without_seat_signals() -> Config {
+    Config::reference()
+        .modified(|c| {
+            c.can.vehicle_status.doors.clear();
+            c.can.seat_belts = None;
+        })
+        .unwrap()
+}
+
+fn worst_seat_kg(r: &ScenarioResult) -> f64 {
+    r.seats
+        .iter()
+        .map(|(_, est, truth)| (est - truth).abs())
+        .fold(0.0, f64::max)
 }
 
 fn check(file: &str) {
+    let plain = without_seat_signals();
     for allocator in [AllocatorChoice::Exact, AllocatorChoice::MonteCarlo] {
-        let r = run(file, allocator);
+        // With the belts: mass and convergence as without; no COG or moment
+        // error beyond WITH_BELTS_LIMIT_PERCENT; no seat further off.
+        let belts = run(file, allocator, &Config::reference());
+        let r = run(file, allocator, &plain);
+        assert!(
+            (belts.errors.mass.1 - r.errors.mass.1).abs() < 1e-9,
+            "{file} {allocator:?}: the belts do not change the weighing"
+        );
+        assert!(
+            belts.errors.worst_relative() <= WITH_BELTS_LIMIT_PERCENT,
+            "{file} {allocator:?}: with belts {:.2} %",
+            belts.errors.worst_relative()
+        );
+        assert!(
+            worst_seat_kg(&belts) <= worst_seat_kg(&r) + 0.5,
+            "{file} {allocator:?}: worst seat {:.1} kg with belts, {:.1} kg without",
+            worst_seat_kg(&belts),
+            worst_seat_kg(&r)
+        );
         let e = &r.errors;
         assert!(
             e.mass.1.abs() < 1.0,

@@ -146,6 +146,10 @@ enum Command {
         /// Folder of scenario files.
         #[arg(long, value_name = "DIR", default_value = "tests/scenarios")]
         scenarios: PathBuf,
+        /// Run without the per-door switches and belts of the configuration
+        /// (the balance's information alone, docs/seat-evidence.md).
+        #[arg(long)]
+        without_seat_signals: bool,
     },
     /// Decode a candump log or standard input with DBC files, printing what
     /// `cantools decode` prints (or JSON lines).
@@ -277,9 +281,13 @@ pub fn dispatch(cli: Cli) -> Result<(), ShellError> {
             let loaded = load::config_or_default(config.as_deref())?;
             simulate::run(&loaded, &scenario, &output, truth.as_deref(), start_epoch)
         }
-        Command::Report { config, scenarios } => {
+        Command::Report {
+            config,
+            scenarios,
+            without_seat_signals,
+        } => {
             let loaded = load::config_or_default(config.as_deref())?;
-            report::run(&loaded, &scenarios)
+            report::run(&loaded, &scenarios, without_seat_signals)
         }
         Command::Monitor {
             config,

@@ -33,8 +33,23 @@ pub fn scenarios(dir: &Path) -> Result<Vec<(PathBuf, Scenario)>, ShellError> {
 }
 
 /// Run the report.
-pub fn run(loaded: &LoadedConfig, dir: &Path) -> Result<(), ShellError> {
+pub fn run(
+    loaded: &LoadedConfig,
+    dir: &Path,
+    without_seat_signals: bool,
+) -> Result<(), ShellError> {
     let list = scenarios(dir)?;
+    let config = if without_seat_signals {
+        loaded
+            .config
+            .modified(|c| {
+                c.can.vehicle_status.doors.clear();
+                c.can.seat_belts = None;
+            })
+            .map_err(|e| ShellError::Data(e.to_string()))?
+    } else {
+        loaded.config.clone()
+    };
     let (input_db, output_db) = load::dbcs(loaded)?;
     let jobs: Vec<(usize, AllocatorChoice)> = (0..list.len())
         .flat_map(|i| {
@@ -50,8 +65,7 @@ pub fn run(loaded: &LoadedConfig, dir: &Path) -> Result<(), ShellError> {
         let handles: Vec<_> = chunks
             .into_iter()
             .map(|chunk| {
-                let (list, input_db, output_db, config) =
-                    (&list, &input_db, &output_db, &loaded.config);
+                let (list, input_db, output_db, config) = (&list, &input_db, &output_db, &config);
                 scope.spawn(move || {
                     chunk
                         .iter()
@@ -81,6 +95,7 @@ pub fn run(loaded: &LoadedConfig, dir: &Path) -> Result<(), ShellError> {
         scenarios: tidy(dir),
         input_dbc: tidy(Path::new(input_db.source_name())),
         experiments: loaded.config.estimator.monte_carlo_experiments,
+        without_seat_signals,
     };
     super::print_stdout(&markdown(&header, &results, &list))
 }
@@ -99,6 +114,8 @@ pub struct Header<'a> {
     pub input_dbc: String,
     /// Monte Carlo experiments per update.
     pub experiments: usize,
+    /// Run without the configuration's door and belt signals.
+    pub without_seat_signals: bool,
 }
 
 impl Header<'_> {
@@ -110,6 +127,9 @@ impl Header<'_> {
         }
         if self.scenarios != DEFAULT_SCENARIOS {
             let _ = write!(c, " --scenarios {}", self.scenarios);
+        }
+        if self.without_seat_signals {
+            c.push_str(" --without-seat-signals");
         }
         c
     }
@@ -304,6 +324,7 @@ mod tests {
             scenarios: DEFAULT_SCENARIOS.to_owned(),
             input_dbc: "dbc/reference_vehicle.dbc".to_owned(),
             experiments: 10_000,
+            without_seat_signals: false,
         };
         assert_eq!(h.command(), "inertiad report");
         h.config = Some("config/mpv7.toml".to_owned());

@@ -327,7 +327,10 @@ mod tests {
             panic!("booked");
         };
         assert_eq!(put.iter().map(|p| p.0).collect::<Vec<_>>(), [2, 4]);
-        assert!((put[0].1 - 31.0).abs() < 1e-6 && (put[1].1 - 26.0).abs() < 1e-6, "{put:?}");
+        assert!(
+            (put[0].1 - 31.0).abs() < 1e-6 && (put[1].1 - 26.0).abs() < 1e-6,
+            "{put:?}"
+        );
     }
 
     /// Someone leaves the rear right: the mass comes off that point, which

@@ -114,7 +114,9 @@ impl SeatEvidence {
         let at = f.tank_center_m.to_iso();
         let [lo, hi] = f.delta_range_kg();
         let tank = Tank {
-            point: (f.mode == FuelMode::Estimated).then(|| index(FUEL)).flatten(),
+            point: (f.mode == FuelMode::Estimated)
+                .then(|| index(FUEL))
+                .flatten(),
             // A known level is in the payload already.
             range_kg: if f.mode == FuelMode::Known {
                 [0.0, 0.0]
@@ -350,7 +352,11 @@ impl SeatEvidence {
     /// weighing showed, where fuel is not an allocation point, kg.
     #[must_use]
     pub fn measured_fuel_kg(&self) -> Option<f64> {
-        if self.enabled { self.ledger.fuel_kg } else { None }
+        if self.enabled {
+            self.ledger.fuel_kg
+        } else {
+            None
+        }
     }
 
     fn book(&mut self, before: &PayloadMeasurement, after: &PayloadMeasurement) -> Booked {
