@@ -790,56 +790,53 @@ print(json.dumps(db.decode_message(int(ident, 16), bytes.fromhex(data), decode_c
     }
 }
 
-/// docs/validation.md is what `inertiad report` prints now for each
-/// vehicle, the reference vehicle's report, a blank line and the seven-seat
-/// MPV's (tools/validation-md.sh writes it so); each report's header names
-/// the configuration and scenarios it ran with.
+/// docs/validation.md is what `inertiad report` prints now
+/// (tools/validation-md.sh, run here into a temporary file): the reference
+/// vehicle boarded, its drives with and without seat signals, and the
+/// seven-seat MPV; each report's header names the configuration and
+/// scenarios it ran with.
 #[test]
 fn validation_doc_is_current() {
-    let report = |args: &[&str]| {
-        bin()
-            .arg("report")
-            .args(args)
-            .current_dir(root())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("the binary runs")
-    };
-    // The two vehicles side by side: each report runs two workers.
-    let reference = report(&["--config", "config/inertiad.toml"]);
-    let mpv7 = report(&[
-        "--config",
-        "config/mpv7.toml",
-        "--scenarios",
-        "tests/scenarios/mpv7",
-    ]);
-    let (reference, mpv7) = (
-        reference.wait_with_output().unwrap(),
-        mpv7.wait_with_output().unwrap(),
-    );
-    for o in [&reference, &mpv7] {
-        assert!(o.status.success(), "{}", stderr(o));
+    let dir = temp_dir("validation_md");
+    let out = dir.join("validation.md");
+    let o = Command::new(root().join("tools/validation-md.sh"))
+        .arg(env!("CARGO_BIN_EXE_inertiad"))
+        .arg(&out)
+        .current_dir(root())
+        .output()
+        .expect("the script runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let made = std::fs::read_to_string(&out).unwrap();
+    for (title, command, dbc) in [
+        (
+            "# Validation of the reference saloon: ",
+            "`inertiad report --config config/inertiad.toml --scenarios tests/scenarios/boarding`",
+            "encoded through `dbc/reference_vehicle.dbc`",
+        ),
+        (
+            "# Validation of the reference saloon: ",
+            "`inertiad report --config config/inertiad.toml`",
+            "encoded through `dbc/reference_vehicle.dbc`",
+        ),
+        (
+            "# Validation of the reference saloon: estimated against true inertial parameters, without door and belt signals",
+            "`inertiad report --config config/inertiad.toml --without-seat-signals`",
+            "encoded through `dbc/reference_vehicle.dbc`",
+        ),
+        (
+            "# Validation of the mpv7 seven-seat MPV: ",
+            "`inertiad report --config config/mpv7.toml --scenarios tests/scenarios/mpv7`",
+            "encoded through `dbc/mpv7_vehicle.dbc`",
+        ),
+    ] {
+        assert!(
+            made.contains(title) && made.contains(command) && made.contains(dbc),
+            "{title} / {command}: {made}"
+        );
     }
-    assert!(
-        stdout(&reference).starts_with("# Validation of the reference saloon: ")
-            && stdout(&reference).contains("`inertiad report --config config/inertiad.toml`")
-            && stdout(&reference).contains("encoded through `dbc/reference_vehicle.dbc`"),
-        "{}",
-        stdout(&reference)
-    );
-    assert!(
-        stdout(&mpv7).starts_with("# Validation of the mpv7 seven-seat MPV: ")
-            && stdout(&mpv7).contains(
-                "`inertiad report --config config/mpv7.toml --scenarios tests/scenarios/mpv7`"
-            )
-            && stdout(&mpv7).contains("encoded through `dbc/mpv7_vehicle.dbc`"),
-        "{}",
-        stdout(&mpv7)
-    );
     let doc = std::fs::read_to_string(root().join("docs/validation.md")).unwrap();
     assert!(
-        doc == format!("{}\n{}", stdout(&reference), stdout(&mpv7)),
+        doc == made,
         "docs/validation.md is stale: run tools/validation-md.sh"
     );
 }

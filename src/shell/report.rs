@@ -218,8 +218,13 @@ pub fn markdown(
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "# Validation of the {}: estimated against true inertial parameters\n",
-        header.vehicle
+        "# Validation of the {}: estimated against true inertial parameters{}\n",
+        header.vehicle,
+        if header.without_seat_signals {
+            ", without door and belt signals"
+        } else {
+            ""
+        }
     );
     let config = header.config.as_ref().map_or_else(
         || "the built-in reference vehicle, `config/inertiad.toml`".to_owned(),
