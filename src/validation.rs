@@ -168,10 +168,24 @@ pub fn run_scenario(
     scenario: &Scenario,
     allocator: AllocatorChoice,
 ) -> Result<ScenarioResult, ValidationError> {
-    let config = config.modified(|c| c.estimator.allocator = allocator)?;
-    let sim = Simulation::new(&config, scenario)?;
+    run_scenario_on(config, config, input_db, output_db, scenario, allocator)
+}
+
+/// Run `scenario` simulated and encoded as `vehicle` has it, estimated with
+/// `estimator` (the same vehicle with fewer signals mapped, say: what it
+/// does not map it does not read).
+pub fn run_scenario_on(
+    vehicle: &Config,
+    estimator: &Config,
+    input_db: &Database,
+    output_db: &Database,
+    scenario: &Scenario,
+    allocator: AllocatorChoice,
+) -> Result<ScenarioResult, ValidationError> {
+    let config = estimator.modified(|c| c.estimator.allocator = allocator)?;
+    let sim = Simulation::new(vehicle, scenario)?;
     let truth = sim.truth();
-    let mut map = InputMap::new(&config, input_db.clone()).map_err(GatewayError::from)?;
+    let mut map = InputMap::new(vehicle, input_db.clone()).map_err(GatewayError::from)?;
     let mut gateway = Gateway::new(
         &config,
         input_db.clone(),

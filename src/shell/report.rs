@@ -66,12 +66,15 @@ pub fn run(
             .into_iter()
             .map(|chunk| {
                 let (list, input_db, output_db, config) = (&list, &input_db, &output_db, &config);
+                let vehicle = &loaded.config;
                 scope.spawn(move || {
                     chunk
                         .iter()
                         .map(|&(i, a)| {
-                            validation::run_scenario(config, input_db, output_db, &list[i].1, a)
-                                .map_err(|e| format!("{}: {e}", list[i].0.display()))
+                            validation::run_scenario_on(
+                                vehicle, config, input_db, output_db, &list[i].1, a,
+                            )
+                            .map_err(|e| format!("{}: {e}", list[i].0.display()))
                         })
                         .collect::<Vec<_>>()
                 })
