@@ -159,6 +159,16 @@ fn reference_vehicle_dbc_matches_the_contract() {
         ("IMU_Accel", "ImuAliveCounter", "", 1.0, 0.0, 15.0),
         ("VEH_Status", "VehSpeed", "km/h", 0.1, 0.0, 300.0),
         ("VEH_Status", "DoorOpen", "", 1.0, 0.0, 1.0),
+        ("VEH_Status", "DoorOpenFL", "", 1.0, 0.0, 1.0),
+        ("VEH_Status", "DoorOpenFR", "", 1.0, 0.0, 1.0),
+        ("VEH_Status", "DoorOpenRL", "", 1.0, 0.0, 1.0),
+        ("VEH_Status", "DoorOpenRR", "", 1.0, 0.0, 1.0),
+        ("VEH_Status", "TailgateOpen", "", 1.0, 0.0, 1.0),
+        ("SEAT_Belts", "BeltDriver", "", 1.0, 0.0, 1.0),
+        ("SEAT_Belts", "BeltFrontPassenger", "", 1.0, 0.0, 1.0),
+        ("SEAT_Belts", "BeltRearLeft", "", 1.0, 0.0, 1.0),
+        ("SEAT_Belts", "BeltRearCenter", "", 1.0, 0.0, 1.0),
+        ("SEAT_Belts", "BeltRearRight", "", 1.0, 0.0, 1.0),
     ];
     check_contract(&db, &rows);
     let ids: Vec<(&str, u32, f64)> = db
@@ -171,7 +181,8 @@ fn reference_vehicle_dbc_matches_the_contract() {
         [
             ("SUSP_Displacement", 0x200, 10.0),
             ("IMU_Accel", 0x210, 10.0),
-            ("VEH_Status", 0x300, 100.0)
+            ("VEH_Status", 0x300, 100.0),
+            ("SEAT_Belts", 0x320, 100.0)
         ]
     );
     let imu = db.message_by_name("IMU_Accel").unwrap();
