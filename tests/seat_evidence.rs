@@ -12,7 +12,6 @@
     clippy::float_cmp
 )]
 
-use inertiad::codec::Database;
 use inertiad::config::{AllocatorChoice, Config};
 use inertiad::estimator::Estimator;
 use inertiad::estimator::seat_evidence::ledger::{Ledger, Record};
@@ -20,6 +19,10 @@ use inertiad::sim::{Scenario, Simulation};
 use inertiad::validation::{ScenarioResult, run_scenario};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
+
+mod common;
+
+use common::{reference_dbs, without_seat_signals};
 
 /// Three adults of 70 kg board one at a time, 6 s of open door each, the
 /// last door closing at 29 s; then the car drives off.
@@ -63,34 +66,13 @@ stature_m = 1.85
 sex = "male"
 "#;
 
-fn dbs() -> (Database, Database) {
-    let input = Database::from_dbc_str(
-        include_str!("../dbc/reference_vehicle.dbc"),
-        "reference_vehicle.dbc",
-    )
-    .unwrap();
-    let output =
-        Database::from_dbc_str(include_str!("../dbc/inertiad.dbc"), "inertiad.dbc").unwrap();
-    (input, output)
-}
-
 fn scenario() -> Scenario {
     Scenario::from_toml_str(BOARDING, "boarding_three").unwrap()
 }
 
 fn run(config: &Config, allocator: AllocatorChoice) -> ScenarioResult {
-    let (input, output) = dbs();
+    let (input, output) = reference_dbs();
     run_scenario(config, &input, &output, &scenario(), allocator).unwrap()
-}
-
-/// Without door or belt signals in the configuration.
-fn without_seat_signals() -> Config {
-    Config::reference()
-        .modified(|c| {
-            c.can.vehicle_status.doors.clear();
-            c.can.seat_belts = None;
-        })
-        .unwrap()
 }
 
 /// Every seat mass within 5 kg of the truth and VALID within 2 s of the

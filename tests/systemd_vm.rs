@@ -39,6 +39,9 @@ const TRUTH: &str = "tests/data/drives/d_three_adults_210kg.truth.json";
 /// Identifiers of the `VIPE_*` messages in `dbc/inertiad.dbc`, in the order
 /// the daemon sends an update.
 const VIPE_IDS: [u32; 5] = [0x6A0, 0x6A1, 0x6A2, 0x6A3, 0x6A4];
+/// The input IDs of dbc/reference_vehicle.dbc that the bundled drive carries:
+/// suspension, accelerometer, vehicle status and seat belts.
+const INPUT_IDS: [u32; 4] = [0x200, 0x210, 0x300, 0x320];
 /// Half the resolution of `VehicleMass` (0.1 kg), kg: a value the daemon
 /// holds and the value it broadcasts differ by at most this.
 const MASS_RESOLUTION_KG: f64 = 0.05;
@@ -821,7 +824,7 @@ fn journald_has_the_structured_fields_the_docs_name() {
     let sent = vm
         .capture("converge")
         .iter()
-        .filter(|r| !r.frame.extended && [0x200, 0x210, 0x300].contains(&r.frame.id))
+        .filter(|r| !r.frame.extended && INPUT_IDS.contains(&r.frame.id))
         .count();
     let counter = |k: &str| field(first, k).and_then(|v| v.parse::<usize>().ok());
     assert_eq!(counter("F_FRAMES"), Some(sent), "{first:?}");
@@ -909,7 +912,7 @@ fn canplayer_drive_gives_valid_broadcasts_near_the_true_mass() {
         .count();
     let inputs: Vec<_> = records
         .iter()
-        .filter(|r| !r.frame.extended && [0x200, 0x210, 0x300].contains(&r.frame.id))
+        .filter(|r| !r.frame.extended && INPUT_IDS.contains(&r.frame.id))
         .collect();
     assert_eq!(
         inputs.len(),

@@ -21,24 +21,16 @@
     clippy::float_cmp
 )]
 
-use inertiad::codec::Database;
 use inertiad::config::{AllocatorChoice, Config};
 use inertiad::sim::Scenario;
 use inertiad::validation::{ScenarioResult, paper_row, run_scenario};
 
+mod common;
+
+use common::{reference_dbs, without_seat_signals};
+
 /// Below this a paper entry is taken as its rig's resolution, %.
 const PAPER_FLOOR_PERCENT: f64 = 0.25;
-
-fn dbs() -> (Database, Database) {
-    let input = Database::from_dbc_str(
-        include_str!("../dbc/reference_vehicle.dbc"),
-        "reference_vehicle.dbc",
-    )
-    .unwrap();
-    let output =
-        Database::from_dbc_str(include_str!("../dbc/inertiad.dbc"), "inertiad.dbc").unwrap();
-    (input, output)
-}
 
 /// With belts (the simulator buckles every occupant), no boarding seen: no
 /// moment or COG error beyond this, %. The belts tell occupied from empty,
@@ -50,19 +42,8 @@ fn run(file: &str, allocator: AllocatorChoice, config: &Config) -> ScenarioResul
     let path = format!("{}/tests/scenarios/{file}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap();
     let scenario = Scenario::from_toml_str(&text, &path).unwrap();
-    let (input, output) = dbs();
+    let (input, output) = reference_dbs();
     run_scenario(config, &input, &output, &scenario, allocator).unwrap()
-}
-
-/// The reference configuration without its door and belt signals: eqs.
-/// (3)–(5) alone, as the paper.
-fn without_seat_signals() -> Config {
-    Config::reference()
-        .modified(|c| {
-            c.can.vehicle_status.doors.clear();
-            c.can.seat_belts = None;
-        })
-        .unwrap()
 }
 
 fn worst_seat_kg(r: &ScenarioResult) -> f64 {

@@ -14,10 +14,13 @@
     clippy::float_cmp
 )]
 
-use inertiad::codec::Database;
 use inertiad::config::{AllocatorChoice, Config};
 use inertiad::sim::Scenario;
 use inertiad::validation::run_scenario;
+
+mod common;
+
+use common::reference_dbs;
 
 fn check(file: &str) {
     let path = format!(
@@ -26,13 +29,7 @@ fn check(file: &str) {
     );
     let text = std::fs::read_to_string(&path).unwrap();
     let scenario = Scenario::from_toml_str(&text, &path).unwrap();
-    let input = Database::from_dbc_str(
-        include_str!("../dbc/reference_vehicle.dbc"),
-        "reference_vehicle.dbc",
-    )
-    .unwrap();
-    let output =
-        Database::from_dbc_str(include_str!("../dbc/inertiad.dbc"), "inertiad.dbc").unwrap();
+    let (input, output) = reference_dbs();
     for allocator in [AllocatorChoice::Exact, AllocatorChoice::MonteCarlo] {
         let r = run_scenario(&Config::reference(), &input, &output, &scenario, allocator).unwrap();
         let e = &r.errors;

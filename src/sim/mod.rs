@@ -1392,16 +1392,21 @@ mod tests {
         assert!(gaps > 50, "counter jumps {gaps}");
     }
 
-    /// A load change: the door flag, the sprung mass and the suspension all
-    /// follow, and the truth has two phases with their times.
-    #[test]
-    fn load_change_mid_drive() {
-        let body = format!(
+    /// Driver and rear-right passenger; at 10–16 s the rear right gets out.
+    fn rear_right_leaves() -> String {
+        format!(
             "duration_s = 40\n[road]\nclass = \"smooth\"\n\
              [occupants.driver]\nmass_kg = 80\nstature_m = 1.8\nsex = \"male\"\n\
              [occupants.rear_right]\nmass_kg = 90\nstature_m = 1.85\nsex = \"male\"\n\
              [[load_change]]\ndoor_opens_s = 10\ndoor_closes_s = 16\nleave = [\"rear_right\"]\n{QUIET}"
-        );
+        )
+    }
+
+    /// A load change: the door flag, the sprung mass and the suspension all
+    /// follow, and the truth has two phases with their times.
+    #[test]
+    fn load_change_mid_drive() {
+        let body = rear_right_leaves();
         let sim = Simulation::new(&Config::reference(), &scenario(&body)).unwrap();
         let truth = sim.truth();
         assert_eq!(truth.phases.len(), 2);
@@ -1512,12 +1517,7 @@ mod tests {
         };
         let sim = Simulation::new(&Config::reference(), &boarding_scenario()).unwrap();
         assert_eq!(count(&sim), (300, [170, 0, 245, 300, 0]));
-        let leaving = format!(
-            "duration_s = 40\n[road]\nclass = \"smooth\"\n\
-             [occupants.driver]\nmass_kg = 80\nstature_m = 1.8\nsex = \"male\"\n\
-             [occupants.rear_right]\nmass_kg = 90\nstature_m = 1.85\nsex = \"male\"\n\
-             [[load_change]]\ndoor_opens_s = 10\ndoor_closes_s = 16\nleave = [\"rear_right\"]\n{QUIET}"
-        );
+        let leaving = rear_right_leaves();
         let sim = Simulation::new(&Config::reference(), &scenario(&leaving)).unwrap();
         assert_eq!(count(&sim), (400, [400, 0, 0, 0, 100]));
         // Without belts in the configuration, no belt frames.

@@ -98,3 +98,29 @@ pub fn wide_input_dbc() -> String {
 pub fn wide_output_dbc() -> String {
     widened(&output_dbc_text(), 1696, 70, 40, "CHASSIS")
 }
+
+/// The reference vehicle's input and output DBCs, parsed.
+pub fn reference_dbs() -> (inertiad::codec::Database, inertiad::codec::Database) {
+    let input = inertiad::codec::Database::from_dbc_str(
+        include_str!("../../dbc/reference_vehicle.dbc"),
+        "reference_vehicle.dbc",
+    )
+    .unwrap();
+    let output = inertiad::codec::Database::from_dbc_str(
+        include_str!("../../dbc/inertiad.dbc"),
+        "inertiad.dbc",
+    )
+    .unwrap();
+    (input, output)
+}
+
+/// The reference configuration without its door and belt signals: eqs.
+/// (3)–(5) alone, as in the paper.
+pub fn without_seat_signals() -> inertiad::config::Config {
+    inertiad::config::Config::reference()
+        .modified(|c| {
+            c.can.vehicle_status.doors.clear();
+            c.can.seat_belts = None;
+        })
+        .unwrap()
+}
