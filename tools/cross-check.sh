@@ -4,13 +4,15 @@
 # must write, byte for byte, what the amd64 (build host) binary writes in the
 # same run:
 #
-#  * `simulate` of every scenario in tests/scenarios/ (the reference
-#    vehicle) and tests/scenarios/mpv7/ (the seven-seat MPV of
-#    config/mpv7.toml): the candump log and the truth JSON;
+#  * `simulate` of every scenario in tests/scenarios/ and
+#    tests/scenarios/boarding/ (the reference vehicle) and
+#    tests/scenarios/mpv7/ (the seven-seat MPV of config/mpv7.toml): the
+#    candump log and the truth JSON;
 #  * `replay --json -o OUT.log` of each of those logs (the host's) and of the
 #    bundled drive (tests/data/drives/): the JSON lines and the broadcast log;
-#  * the bundled drive once more with the Monte Carlo allocator (its draws,
-#    Phi^-1 and the ziggurat).
+#  * the bundled drive and boarded configuration F once more with the Monte
+#    Carlo allocator (its draws, Phi^-1 and the ziggurat; the ledger's
+#    evidence).
 #
 # Usage: tools/cross-check.sh [TRIPLE ...]
 # (default: aarch64-unknown-linux-gnu armv7-unknown-linux-gnueabihf)
@@ -66,6 +68,19 @@ run() {
         quiet "$@" replay --config "$work/exact.toml" --quiet --json -o "$dir/$n.replay.log" \
             "$work/host/$n.log" >"$dir/$n.replay.json"
     done
+    for scenario in tests/scenarios/boarding/*.toml; do
+        n=boarding-$(basename "$scenario" .toml)
+        quiet "$@" simulate --config "$work/exact.toml" --scenario "$scenario" \
+            -o "$dir/$n.log" --truth "$dir/$n.truth.json" >/dev/null
+    done
+    for scenario in tests/scenarios/boarding/*.toml; do
+        n=boarding-$(basename "$scenario" .toml)
+        quiet "$@" replay --config "$work/exact.toml" --quiet --json -o "$dir/$n.replay.log" \
+            "$work/host/$n.log" >"$dir/$n.replay.json"
+    done
+    # The ledger's evidence in the Monte Carlo allocator too.
+    quiet "$@" replay --config "$work/mc.toml" --quiet --json -o "$dir/boarding-f-mc.replay.log" \
+        "$work/host/boarding-f_three_children_luggage.log" >"$dir/boarding-f-mc.replay.json"
     for scenario in tests/scenarios/mpv7/*.toml; do
         n=mpv7-$(basename "$scenario" .toml)
         quiet "$@" simulate --config "$work/mpv7.toml" --scenario "$scenario" \
