@@ -387,11 +387,13 @@ fn the_daemon_binary_and_its_libraries_run_in_the_guest() {
 
 /// The bundled drive (scenario D, 200 s, 100/100/10 Hz on `can0`).
 const D_DRIVE: &str = "tests/data/drives/d_three_adults_210kg.log";
-/// `SUSP_Displacement`, `IMU_Accel`, `VEH_Status` in `dbc/reference_vehicle.dbc`.
+/// `SUSP_Displacement`, `IMU_Accel`, `VEH_Status`, `SEAT_Belts` in
+/// `dbc/reference_vehicle.dbc`.
 const SUSP_ID: u32 = 0x200;
 const IMU_ID: u32 = 0x210;
 const VEH_ID: u32 = 0x300;
-const INPUT_IDS: [u32; 3] = [SUSP_ID, IMU_ID, VEH_ID];
+const BELTS_ID: u32 = 0x320;
+const INPUT_IDS: [u32; 4] = [SUSP_ID, IMU_ID, VEH_ID, BELTS_ID];
 /// `VIPE_Mass` .. `VIPE_Uncertainty` in `dbc/inertiad.dbc`, in sending order.
 const VIPE_IDS: [u32; 5] = [0x6A0, 0x6A1, 0x6A2, 0x6A3, 0x6A4];
 /// Event markers of `vcan_event` in `tests/vm/guest-lib.sh`.
@@ -2281,9 +2283,10 @@ fn monitor_on_vcan_shows_what_the_daemon_broadcasts() {
 }
 
 /// The FD inputs of `dbc/reference_vehicle_fd.dbc`: `SUSP_DisplacementFD`
-/// (12 bytes, BRS), `IMU_AccelFD` (16 bytes, BRS), `VEH_StatusFD` (8 bytes,
-/// no BRS), with the flags nibble each is sent with.
-const FD_INPUTS: [(u32, usize, u8); 3] = [(0x220, 12, 1), (0x230, 16, 1), (0x310, 8, 0)];
+/// (12 bytes, BRS), `IMU_AccelFD` (16 bytes, BRS), `VEH_StatusFD` and
+/// `SEAT_BeltsFD` (8 bytes, no BRS), with the flags nibble each is sent with.
+const FD_INPUTS: [(u32, usize, u8); 4] =
+    [(0x220, 12, 1), (0x230, 16, 1), (0x310, 8, 0), (0x330, 8, 0)];
 /// `CANFD_FDF` in a candump flags nibble.
 const CANFD_FDF: u8 = 0x4;
 
@@ -2452,7 +2455,11 @@ fn daemon_on_vcan_reads_fd_inputs_and_broadcasts_fd_frames() {
         }
     }
     assert_eq!(reader.stats().errors, 0);
-    let status_frames = got.iter().filter(|f| f.id == 0x310).count();
+    // VEH_StatusFD and SEAT_BeltsFD go without bit rate switch.
+    let status_frames = got
+        .iter()
+        .filter(|f| f.id == 0x310 || f.id == 0x330)
+        .count();
     assert_eq!(
         (brs, plain),
         (got.len() - status_frames + vipe.len(), status_frames),

@@ -452,3 +452,125 @@ impl SeatEvidence {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimator::vehicle_model::VehicleModel;
+
+    /// The reference vehicle's seat evidence, and its points' columns.
+    fn reference() -> (SeatEvidence, Vec<[f64; 3]>) {
+        let config = Config::reference();
+        let model = VehicleModel::from_config(&config).unwrap();
+        let e = model.empty().cog_m;
+        let ev = SeatEvidence::new(&config, model.allocation_points(), [e.x, e.y]);
+        let columns = ev.columns.clone();
+        (ev, columns)
+    }
+
+    /// 100 Hz samples from `t0` to `t1` of a load whose front-left
+    /// compression is `c` (m), weighed as `kg` at point `at` (or nothing).
+    fn feed(
+        ev: &mut SeatEvidence,
+        columns: &[[f64; 3]],
+        (t0, t1): (f64, f64),
+        c: f64,
+        load: Option<(usize, f64)>,
+    ) -> Vec<Booked> {
+        let mut out = Vec::new();
+        let mut k = 0;
+        loop {
+            let t = t0 + f64::from(k) * 0.01;
+            if t >= t1 {
+                return out;
+            }
+            // The payload of whatever the settled compressions show: the
+            // load when the front left is down, nothing otherwise.
+            let booked = ev.sample(t, [c, 0.0, 0.0, 0.0], |s| {
+                let (m, x, y) = match load {
+                    Some((i, kg)) if s[0] > 0.5 * c && c > 0.0 => {
+                        (kg, kg * columns[i][1], kg * columns[i][2])
+                    }
+                    _ => (0.0, 0.0, 0.0),
+                };
+                Some(PayloadMeasurement {
+                    mass_kg: m,
+                    moment_x_kgm: x,
+                    moment_y_kgm: y,
+                    covariance: nalgebra::Matrix3::zeros(),
+                })
+            });
+            if booked != Booked::Nothing {
+                out.push(booked);
+            }
+            k += 1;
+        }
+    }
+
+    fn doors(open: &[usize]) -> Switches {
+        let mut s = Switches::new(5);
+        for &k in open {
+            s.set(k, true);
+        }
+        s
+    }
+
+    /// The empty car starts the ledger; 80 kg through the front-left door
+    /// go on the driver's seat; the changes were observed.
+    #[test]
+    fn a_boarder_through_the_drivers_door_is_booked_on_the_driver() {
+        let (mut ev, cols) = reference();
+        assert_eq!(
+            feed(&mut ev, &cols, (0.0, 2.0), 0.0, None),
+            [Booked::StartedEmpty]
+        );
+        ev.doors(doors(&[0]), true);
+        assert!(ev.observed());
+        let booked = feed(&mut ev, &cols, (2.0, 4.0), 0.012, Some((0, 80.0)));
+        let [Booked::Put(put)] = booked.as_slice() else {
+            panic!("{booked:?}");
+        };
+        assert_eq!(put.len(), 1);
+        assert_eq!(put[0].0, 0);
+        assert!((put[0].1 - 80.0).abs() < 1e-9);
+        ev.doors(doors(&[]), false);
+        assert!(ev.observed_and_settled());
+        assert!((ev.ledger().records[0].unwrap().mass_kg - 80.0).abs() < 1e-9);
+    }
+
+    /// A load change with every mapped door shut (someone moved seats, or
+    /// a bag was passed in through a window): the ledger forgets, and the
+    /// change is not observed.
+    #[test]
+    fn a_step_with_the_doors_shut_forgets_the_ledger() {
+        let (mut ev, cols) = reference();
+        feed(&mut ev, &cols, (0.0, 2.0), 0.0, None);
+        ev.doors(doors(&[]), false);
+        let booked = feed(&mut ev, &cols, (2.0, 4.0), 0.012, Some((3, 60.0)));
+        assert_eq!(booked, [Booked::Forgot]);
+        assert!(!ev.ledger().any_known());
+        assert!(ev.point_evidence(None).iter().all(|e| e.mass.is_none()));
+    }
+
+    /// Without per-door switches or belts in the configuration the ledger
+    /// is off: no evidence at all, so the allocation is the priors'.
+    #[test]
+    fn without_door_or_belt_signals_there_is_no_evidence() {
+        let config = Config::reference()
+            .modified(|c| {
+                c.can.vehicle_status.doors.clear();
+                c.can.seat_belts = None;
+            })
+            .unwrap();
+        let model = VehicleModel::from_config(&config).unwrap();
+        let mut ev = SeatEvidence::new(&config, model.allocation_points(), [0.0, 0.0]);
+        let cols = ev.columns.clone();
+        assert!(!ev.enabled());
+        assert!(feed(&mut ev, &cols, (0.0, 2.0), 0.0, None).is_empty());
+        assert!(
+            ev.point_evidence(Some(doors(&[0, 1])))
+                .iter()
+                .all(PointEvidence::is_none)
+        );
+    }
+}
