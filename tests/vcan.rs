@@ -695,7 +695,7 @@ fn input_db() -> Database {
 /// broadcasts advance it by one each).
 fn broadcasts(frames: &[Frame]) -> Vec<Broadcast> {
     let all = all_broadcasts(frames);
-    let Some(first_input) = input_frames(frames).first().map(|f| f.t_us) else {
+    let Some(first_input) = first_input_us(frames) else {
         return all;
     };
     let (start_up, grid): (Vec<Broadcast>, Vec<Broadcast>) = all
@@ -710,9 +710,21 @@ fn broadcasts(frames: &[Frame]) -> Vec<Broadcast> {
         .collect()
 }
 
+/// When the first input frame, classic or FD, is on the bus.
+fn first_input_us(frames: &[Frame]) -> Option<u64> {
+    frames
+        .iter()
+        .find(|f| {
+            !f.extended
+                && !f.remote
+                && (INPUT_IDS.contains(&f.id) || FD_INPUTS.iter().any(|i| i.0 == f.id))
+        })
+        .map(|f| f.t_us)
+}
+
 /// The daemon's broadcasts before its first input frame (see [`broadcasts`]).
 fn start_up_broadcasts(frames: &[Frame]) -> Vec<Broadcast> {
-    let first_input = input_frames(frames).first().map_or(u64::MAX, |f| f.t_us);
+    let first_input = first_input_us(frames).unwrap_or(u64::MAX);
     all_broadcasts(frames)
         .into_iter()
         .filter(|b| b.t_us < first_input.saturating_add(PERIOD_US / 2))
@@ -2511,8 +2523,9 @@ fn daemon_on_vcan_reads_fd_inputs_and_broadcasts_fd_frames() {
         "frames sent = captured"
     );
     // On a classic-only interface (MTU 16) the kernel refuses every FD
-    // frame (EINVAL): each broadcast frame dropped, counted and logged,
-    // the daemon running on and stopping cleanly.
+    // frame (EINVAL): each broadcast frame dropped and counted, logged once
+    // (at most one line per 10 s; this run lasts about 2 s), the daemon
+    // running on and stopping cleanly.
     assert_eq!(result.file("mtu2").trim(), "16");
     let log2 = result.file("daemon2.log");
     assert_eq!(
@@ -2536,7 +2549,7 @@ fn daemon_on_vcan_reads_fd_inputs_and_broadcasts_fd_frames() {
         "tx_dropped {dropped}"
     );
     let warnings = log2.matches("cannot send; frame dropped").count() as u64;
-    assert_eq!(warnings, dropped, "one warning a refused frame");
+    assert_eq!(warnings, 1, "one warning for the {dropped} refused frames");
     assert!(log2.contains("Invalid argument"), "EINVAL: {log2}");
     println!("on MTU 16: {dropped} FD frames refused, {warnings} warnings logged");
     println!(
