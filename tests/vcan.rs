@@ -1921,18 +1921,32 @@ fn daemon_on_vcan_under_full_bus_load() {
     let drive = write_full_load(&load, FULL_LOAD_S, FULL_LOAD_FPS, 0xB05);
     let drive_log = dir.join("drive.log");
     write_drive(&drive_log, 0.0, FULL_LOAD_S, |_, _| false);
-    let result = daemon_run("daemon-load", "daemon-load.sh", &dir)
-        .input("load.log", &load)
-        .arg("--script-timeout")
-        .arg("120")
-        .run();
+    // The load is the test's premise, not the daemon's doing: when the host
+    // is busy (other VMs of this suite on two cores), canplayer in the
+    // emulated guest may not reach it. Then the run says nothing about the
+    // daemon, and it is made once more.
+    let mut attempts = 0;
+    let (result, m) = loop {
+        attempts += 1;
+        let result = daemon_run("daemon-load", "daemon-load.sh", &dir)
+            .input("load.log", &load)
+            .arg("--script-timeout")
+            .arg("120")
+            .run();
+        let m = key_values(&result.file("load.txt"));
+        let rate = m.get("captured_lines").copied().unwrap_or(0.0)
+            / m.get("seconds").copied().unwrap_or(f64::INFINITY);
+        if rate >= 0.9 * FULL_LOAD_FPS || attempts == 2 {
+            break (result, m);
+        }
+        println!("only {rate:.0} frames/s on the bus: the host is busy; once more");
+    };
     let log = result.file("daemon.log");
     assert_eq!(
         result.file("status").trim(),
         "0",
         "exit status; log:\n{log}"
     );
-    let m = key_values(&result.file("load.txt"));
     let drops = result.file("candump-drops");
     assert!(
         drops.trim().is_empty(),
