@@ -787,6 +787,19 @@ impl Config {
         Self::checked(unchecked, "<modified>")
     }
 
+    /// The same vehicle without its per-door switches and belts: the
+    /// balance's information alone (docs/seat-evidence.md).
+    ///
+    /// # Errors
+    /// Cannot fail for a checked configuration (removing optional inputs
+    /// leaves it valid); the check runs again all the same.
+    pub fn without_seat_signals(&self) -> Result<Self, ConfigError> {
+        self.modified(|c| {
+            c.can.vehicle_status.doors.clear();
+            c.can.seat_belts = None;
+        })
+    }
+
     /// The embedded reference vehicle.
     #[must_use]
     pub fn reference() -> Self {

@@ -225,9 +225,6 @@ impl Estimator {
                     self.parked_since_s = None;
                 }
                 self.seat_evidence.doors(doors, door_open);
-                if !self.door_open && door_open {
-                    self.quick_valid_from_s = None;
-                }
                 if self.door_open && !door_open {
                     // Doors closed: whatever changed, changed; converge afresh.
                     let observed = self.seat_evidence.observed();
@@ -327,7 +324,8 @@ impl Estimator {
     }
 
     /// Start from a persisted ledger (docs/seat-evidence.md 3): used once the
-    /// first settled load agrees with it; one of other points is ignored.
+    /// first settled load agrees with it; a ledger of other allocation
+    /// points is ignored.
     pub fn restore_ledger(&mut self, ledger: Ledger) {
         self.seat_evidence.restore(ledger);
     }
@@ -580,7 +578,8 @@ impl Estimator {
         self.sprung_cog_height_sigma_m = s.sigma.cog_z * sprung_share;
     }
 
-    /// Every mass since `t0_s` within `steady_band_kg`.
+    /// Every mass of the window since `t0_s` within `steady_band_kg`
+    /// (true when there is none).
     fn steady_since(&self, t0_s: f64) -> bool {
         let (lo, hi) = self
             .recent_mass
@@ -607,13 +606,7 @@ impl Estimator {
             self.recent_mass.pop_back();
         }
         self.recent_mass.push_back((now_s, mass_kg));
-        let (lo, hi) = self
-            .recent_mass
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(_, m)| {
-                (lo.min(m), hi.max(m))
-            });
-        if hi - lo > self.settings.steady_band_kg {
+        if !self.steady_since(f64::NEG_INFINITY) {
             self.unsteady_s = now_s;
         }
     }

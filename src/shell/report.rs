@@ -42,10 +42,7 @@ pub fn run(
     let config = if without_seat_signals {
         loaded
             .config
-            .modified(|c| {
-                c.can.vehicle_status.doors.clear();
-                c.can.seat_belts = None;
-            })
+            .without_seat_signals()
             .map_err(|e| ShellError::Data(e.to_string()))?
     } else {
         loaded.config.clone()

@@ -118,9 +118,6 @@ pub fn reference_dbs() -> (inertiad::codec::Database, inertiad::codec::Database)
 /// (3)–(5) alone, as in the paper.
 pub fn without_seat_signals() -> inertiad::config::Config {
     inertiad::config::Config::reference()
-        .modified(|c| {
-            c.can.vehicle_status.doors.clear();
-            c.can.seat_belts = None;
-        })
+        .without_seat_signals()
         .unwrap()
 }

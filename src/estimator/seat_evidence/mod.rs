@@ -57,8 +57,10 @@ pub struct SeatEvidence {
     enabled: bool,
     /// Per configured door: the points it serves (bit i: point i).
     door_serves: Vec<u32>,
-    /// Per configured belt: its point.
-    belt_point: Vec<usize>,
+    /// Per configured belt: its point (`None` for a seat that is not a
+    /// point, which the configuration's checks refuse; kept so that belt k
+    /// stays entry k).
+    belt_point: Vec<Option<usize>>,
     /// Points a step may go to when no door says which (all but fuel).
     coverable: u32,
     /// (1, x_i, y_i) per point.
@@ -104,11 +106,11 @@ impl SeatEvidence {
                     .fold(0, |m, i| m | 1 << i)
             })
             .collect();
-        let belt_point: Vec<usize> = config
+        let belt_point: Vec<Option<usize>> = config
             .can
             .seat_belts
             .as_ref()
-            .map(|b| b.belts.iter().filter_map(|b| index(&b.seat)).collect())
+            .map(|b| b.belts.iter().map(|b| index(&b.seat)).collect())
             .unwrap_or_default();
         let f = &config.allocation.fuel;
         let at = f.tank_center_m.to_iso();
@@ -284,16 +286,14 @@ impl SeatEvidence {
     /// A first settled load: the empty vehicle starts the ledger; a payload
     /// the ledger does not add up to means it missed something.
     fn check_settled(&mut self, p: &PayloadMeasurement) -> Booked {
+        self.checked = true;
         if let Some(fuel_kg) = self.empty_fit(p, false) {
             self.start_empty(fuel_kg);
-            self.checked = true;
             return Booked::StartedEmpty;
         }
         if self.ledger.any_known() && self.empty_fit(p, true).is_none() {
-            self.checked = true;
             return self.forget();
         }
-        self.checked = true;
         Booked::Nothing
     }
 
@@ -434,8 +434,11 @@ impl SeatEvidence {
             }
         }
         if let Some(b) = belts {
-            for (k, &i) in self.belt_point.iter().enumerate() {
-                if k < b.len() && i < MAX_POINTS {
+            for (k, point) in self.belt_point.iter().enumerate() {
+                if let Some(i) = *point
+                    && k < b.len()
+                    && i < MAX_POINTS
+                {
                     out[i].belt = Some(b.is_on(k));
                 }
             }
@@ -556,12 +559,7 @@ mod tests {
     /// is off: no evidence at all, so the allocation is the priors'.
     #[test]
     fn without_door_or_belt_signals_there_is_no_evidence() {
-        let config = Config::reference()
-            .modified(|c| {
-                c.can.vehicle_status.doors.clear();
-                c.can.seat_belts = None;
-            })
-            .unwrap();
+        let config = Config::reference().without_seat_signals().unwrap();
         let model = VehicleModel::from_config(&config).unwrap();
         let mut ev = SeatEvidence::new(&config, model.allocation_points(), [0.0, 0.0]);
         let cols = ev.columns.clone();
