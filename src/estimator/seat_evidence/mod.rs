@@ -273,8 +273,9 @@ impl SeatEvidence {
             Some(StepEvent::Step { before_m, after_m }) => {
                 self.settled_since_s = Some(t_s);
                 let (Some(before), Some(after)) = (payload(before_m), payload(after_m)) else {
-                    self.observed = false;
-                    return Booked::Nothing;
+                    // A change that cannot be weighed (no accelerometer yet)
+                    // is a change the ledger missed.
+                    return self.forget();
                 };
                 let booked = self.book(&before, &after);
                 self.doors_seen = self.doors_now;
@@ -553,6 +554,26 @@ mod tests {
         assert_eq!(booked, [Booked::Forgot]);
         assert!(!ev.ledger().any_known());
         assert!(ev.point_evidence(None).iter().all(|e| e.mass.is_none()));
+    }
+
+    /// A step that cannot be weighed (the balance has no specific force)
+    /// is a change the ledger missed: it forgets rather than keep records
+    /// the car no longer matches.
+    #[test]
+    fn a_step_that_cannot_be_weighed_forgets_the_ledger() {
+        let (mut ev, cols) = reference();
+        feed(&mut ev, &cols, (0.0, 2.0), 0.0, None);
+        ev.doors(doors(&[0]), true);
+        let mut seen = Vec::new();
+        for k in 0..200 {
+            let t = 2.0 + f64::from(k) * 0.01;
+            let b = ev.sample(t, [0.012, 0.0, 0.0, 0.0], |_| None);
+            if b != Booked::Nothing {
+                seen.push(b);
+            }
+        }
+        assert_eq!(seen, [Booked::Forgot]);
+        assert!(!ev.ledger().any_known() && !ev.observed());
     }
 
     /// Without per-door switches or belts in the configuration the ledger
