@@ -191,6 +191,22 @@ fn check_config_rejects_a_signal_missing_from_the_dbc() {
 }
 
 #[test]
+fn check_config_rejects_a_uds_response_on_a_broadcasts_identifier() {
+    check_config_rejects(
+        "check-uds-clash",
+        &[(
+            "physical_response_id = 0x7B8",
+            "physical_response_id = 0x6A0",
+        )],
+        &[],
+        &[
+            "diagnostics.physical_response_id: 0x6A0 on can0 is message `VIPE_Mass` of ",
+            "inertiad.dbc already",
+        ],
+    );
+}
+
+#[test]
 fn check_config_rejects_a_message_missing_from_the_dbc() {
     check_config_rejects(
         "check-message",

@@ -39,6 +39,7 @@
     )
 )]
 
+mod diagnostic_ids;
 pub mod mapping;
 pub mod protection;
 
@@ -77,6 +78,24 @@ pub enum GatewayError {
         key: String,
         /// The credential's name.
         name: String,
+    },
+    /// A UDS identifier is a message's the gateway reads or sends on the
+    /// same interface.
+    #[error(
+        "{key}: 0x{id:X} on {interface} is message `{message}` of {dbc} already: \
+         the tester's frames and the message's would be taken for each other"
+    )]
+    DiagnosticId {
+        /// The configuration key of the identifier.
+        key: &'static str,
+        /// The identifier.
+        id: u32,
+        /// The interface the server and the message share.
+        interface: String,
+        /// The DBC's source name.
+        dbc: String,
+        /// The message.
+        message: String,
     },
 }
 
@@ -365,6 +384,8 @@ impl Gateway {
     ) -> Result<Self, GatewayError> {
         let estimator = Estimator::new(&config.params(), rng)?;
         let inputs = InputMap::new(config, input_db)?;
+        let outputs = OutputMap::new(output_db, estimator.model().point_names())?;
+        diagnostic_ids::check(config, &inputs, &outputs)?;
         let e2e = PerInput::from_fn(|role| {
             let input = config.can.input(role)?;
             let e = input.e2e?;
@@ -382,7 +403,7 @@ impl Gateway {
         });
         Ok(Self {
             inputs,
-            outputs: OutputMap::new(output_db, estimator.model().point_names())?,
+            outputs,
             estimator,
             alive: PerInput::default(),
             e2e,
