@@ -458,7 +458,7 @@ fn udsoncan_unlocks_zeroes_the_sensors_writes_offsets_and_clears_dtcs_that_stay_
         step(&second, "dtcs_restarted"),
     ] {
         let dtcs = phase["dtcs"].as_object().unwrap();
-        assert_eq!(dtcs.len(), 9, "{phase}");
+        assert_eq!(dtcs.len(), 15, "{phase}");
         for (dtc, status) in dtcs {
             assert_eq!(
                 status.as_u64().unwrap() & 0x20,

@@ -246,9 +246,10 @@ pub struct InputStatistics {
     pub frames: u64,
     /// Frames that failed to decode.
     pub decode_errors: u64,
-    /// Frames that failed their E2E checks (alive counter, length).
+    /// Frames that failed their E2E checks (alive counter; CRC, repeated
+    /// or out-of-sequence counter).
     pub e2e_failures: u64,
-    /// Times an input went stale.
+    /// Times the estimate went stale for want of an input.
     pub stale_events: u64,
     /// Estimates published.
     pub estimates: u64,

@@ -17,6 +17,7 @@
 //! * ClearDiagnosticInformation leaves every DTC at 0x50
 //!   (testNotCompletedSinceLastClear and testNotCompletedThisOperationCycle).
 
+use inertiad_estimator::input::InputRole;
 use thiserror::Error;
 
 /// testFailed (bit 0).
@@ -61,6 +62,20 @@ pub enum Dtc {
     SuspensionE2e,
     /// U1101-82: the acceleration message failed its E2E checks.
     AccelerationE2e,
+    /// U1102-82: the vehicle status message failed its E2E checks.
+    VehicleStatusE2e,
+    /// U1103-82: the seat-belt message failed its E2E checks.
+    SeatBeltsE2e,
+    /// U1100-83: the suspension message keeps failing its SecOC
+    /// verification (a protection calculation incorrect: a forged or
+    /// replayed frame, or the wrong key).
+    SuspensionSecOc,
+    /// U1101-83: the acceleration message keeps failing SecOC.
+    AccelerationSecOc,
+    /// U1102-83: the vehicle status message keeps failing SecOC.
+    VehicleStatusSecOc,
+    /// U1103-83: the seat-belt message keeps failing SecOC.
+    SeatBeltsSecOc,
     /// C1200-29: a displacement lies beyond its spring table (signal invalid).
     DisplacementOutOfRange,
     /// C1201-29: the specific force is out of range (not about 1 g).
@@ -78,11 +93,17 @@ pub enum Dtc {
 
 impl Dtc {
     /// Every DTC, in the order they are reported.
-    pub const ALL: [Self; 9] = [
+    pub const ALL: [Self; 15] = [
         Self::SuspensionStale,
         Self::AccelerationStale,
         Self::SuspensionE2e,
         Self::AccelerationE2e,
+        Self::VehicleStatusE2e,
+        Self::SeatBeltsE2e,
+        Self::SuspensionSecOc,
+        Self::AccelerationSecOc,
+        Self::VehicleStatusSecOc,
+        Self::SeatBeltsSecOc,
         Self::DisplacementOutOfRange,
         Self::SpecificForceOutOfRange,
         Self::LoadImplausible,
@@ -100,11 +121,40 @@ impl Dtc {
             Self::AccelerationStale => 0xD1_0187,
             Self::SuspensionE2e => 0xD1_0082,
             Self::AccelerationE2e => 0xD1_0182,
+            Self::VehicleStatusE2e => 0xD1_0282,
+            Self::SeatBeltsE2e => 0xD1_0382,
+            Self::SuspensionSecOc => 0xD1_0083,
+            Self::AccelerationSecOc => 0xD1_0183,
+            Self::VehicleStatusSecOc => 0xD1_0283,
+            Self::SeatBeltsSecOc => 0xD1_0383,
             Self::DisplacementOutOfRange => 0x52_0029,
             Self::SpecificForceOutOfRange => 0x52_0129,
             Self::LoadImplausible => 0x52_1064,
             Self::CalibrationNeverDone => 0x52_2054,
             Self::StateFileUnusable => 0xD3_0046,
+        }
+    }
+
+    /// The E2E DTC of an input message (U110r-82, r the role's digit:
+    /// suspension 0, acceleration 1, vehicle status 2, seat belts 3).
+    #[must_use]
+    pub fn e2e(input: InputRole) -> Self {
+        match input {
+            InputRole::Suspension => Self::SuspensionE2e,
+            InputRole::Acceleration => Self::AccelerationE2e,
+            InputRole::VehicleStatus => Self::VehicleStatusE2e,
+            InputRole::SeatBelts => Self::SeatBeltsE2e,
+        }
+    }
+
+    /// The SecOC DTC of an input message (U110r-83).
+    #[must_use]
+    pub fn secoc(input: InputRole) -> Self {
+        match input {
+            InputRole::Suspension => Self::SuspensionSecOc,
+            InputRole::Acceleration => Self::AccelerationSecOc,
+            InputRole::VehicleStatus => Self::VehicleStatusSecOc,
+            InputRole::SeatBelts => Self::SeatBeltsSecOc,
         }
     }
 
@@ -353,6 +403,71 @@ mod tests {
             DtcStore::from_bytes(&[1, 0x12, 0x34, 0x56, 0, 0]),
             Err(DtcStoreError::UnknownDtc(0x12_3456))
         );
+    }
+
+    /// SAE J2012's 2-byte code by hand: the letter in the top two bits
+    /// (U = 0b11), the first digit in the next two, then three hex digits;
+    /// the failure type byte after.
+    fn j2012(letter: char, digits: &str, failure_type: u8) -> u32 {
+        let letter = match letter {
+            'P' => 0,
+            'C' => 1,
+            'B' => 2,
+            'U' => 3,
+            _ => panic!("{letter}"),
+        };
+        let d = u32::from_str_radix(digits, 16).unwrap();
+        ((letter << 14 | d) << 8) | u32::from(failure_type)
+    }
+
+    #[test]
+    fn each_inputs_e2e_and_secoc_dtcs_are_its_u110x_82_and_83() {
+        for (role, digits) in [
+            (InputRole::Suspension, "1100"),
+            (InputRole::Acceleration, "1101"),
+            (InputRole::VehicleStatus, "1102"),
+            (InputRole::SeatBelts, "1103"),
+        ] {
+            assert_eq!(
+                Dtc::e2e(role).number(),
+                j2012('U', digits, 0x82),
+                "{role:?}"
+            );
+            assert_eq!(
+                Dtc::secoc(role).number(),
+                j2012('U', digits, 0x83),
+                "{role:?}"
+            );
+        }
+        assert_eq!(Dtc::CalibrationNeverDone.number(), j2012('C', "1220", 0x54));
+        // No two DTCs share a number.
+        let mut numbers: Vec<u32> = Dtc::ALL.iter().map(|d| d.number()).collect();
+        numbers.sort_unstable();
+        numbers.dedup();
+        assert_eq!(numbers.len(), Dtc::ALL.len());
+    }
+
+    #[test]
+    fn a_store_written_before_the_e2e_and_secoc_dtcs_reads_back_with_them_cleared() {
+        // The nine DTCs of the first version, each failed once.
+        let mut old = vec![1_u8];
+        for n in [
+            0xD1_0087_u32,
+            0xD1_0187,
+            0xD1_0082,
+            0xD1_0182,
+            0x52_0029,
+            0x52_0129,
+            0x52_1064,
+            0x52_2054,
+            0xD3_0046,
+        ] {
+            old.extend_from_slice(&n.to_be_bytes()[1..]);
+            old.extend_from_slice(&[0xAF, 0]);
+        }
+        let s = DtcStore::from_bytes(&old).unwrap();
+        assert_eq!(s.status(Dtc::SuspensionE2e), 0xAF);
+        assert_eq!(s.status(Dtc::SeatBeltsSecOc), STATUS_AFTER_CLEAR);
     }
 
     #[test]

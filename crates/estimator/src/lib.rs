@@ -420,6 +420,27 @@ impl Estimator {
         self.secoc_failed[input] = failed;
     }
 
+    /// Whether `input`'s frames pass their own checks (alive counter,
+    /// length): false from a frame that fails until one passes.
+    #[must_use]
+    pub fn input_valid(&self, input: InputRole) -> bool {
+        self.input_valid[input]
+    }
+
+    /// Whether `input`'s E2E state machine is INVALID
+    /// ([`Self::set_e2e_failed`]).
+    #[must_use]
+    pub fn e2e_failed(&self, input: InputRole) -> bool {
+        self.e2e_failed[input]
+    }
+
+    /// Whether `input`'s SecOC verification keeps failing
+    /// ([`Self::set_secoc_failed`]).
+    #[must_use]
+    pub fn secoc_failed(&self, input: InputRole) -> bool {
+        self.secoc_failed[input]
+    }
+
     /// A frame of `input` arrived at `t_s` but failed its checks (an alive
     /// counter that did not advance): the message is present, so it is not
     /// stale, but it is invalid, and its values are not used, until a frame

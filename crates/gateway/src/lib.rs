@@ -99,6 +99,17 @@ pub enum GatewayError {
     },
 }
 
+/// An input message's protection at a moment: what its DTCs test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InputProtection {
+    /// Its frames fail their E2E checks: the alive counter or length, or
+    /// the E2E state machine is INVALID.
+    pub e2e_failed: bool,
+    /// Its SecOC verification keeps failing; `None` for a message without
+    /// SecOC.
+    pub secoc_failed: Option<bool>,
+}
+
 /// The SecOC keys the shell read (by credential name) and the trip counter
 /// the receivers' freshness starts from. `Debug` prints the names only.
 #[derive(Clone, Default)]
@@ -419,6 +430,20 @@ impl Gateway {
             updates: 0,
             queue: VecDeque::new(),
             counters: Counters::default(),
+        })
+    }
+
+    /// Each configured input's protection now (`None` for a role the
+    /// configuration does not read): what the shell's DTCs report.
+    #[must_use]
+    pub fn input_protection(&self) -> PerInput<Option<InputProtection>> {
+        PerInput::from_fn(|role| {
+            self.inputs.has(role).then(|| InputProtection {
+                e2e_failed: !self.estimator.input_valid(role) || self.estimator.e2e_failed(role),
+                secoc_failed: self.secoc_config[role]
+                    .as_ref()
+                    .map(|_| self.estimator.secoc_failed(role)),
+            })
         })
     }
 

@@ -23,9 +23,9 @@ use inertiad_can::codec::Database;
 use inertiad_can::frame::CanFrame;
 use inertiad_config::Config;
 use inertiad_estimator::estimate::{Estimate, EstimateState, StateReason};
-use inertiad_estimator::input::{Sample, SensorReading, VehicleStatus};
+use inertiad_estimator::input::{InputRole, Sample, SensorReading, VehicleStatus};
 use inertiad_gateway::mapping::{InputMap, MappingError, Rejection};
-use inertiad_gateway::{Gateway, GatewayError, MAX_CATCH_UP_UPDATES, Output};
+use inertiad_gateway::{Gateway, GatewayError, InputProtection, MAX_CATCH_UP_UPDATES, Output};
 use inertiad_testkit::reference_dbs;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -645,6 +645,11 @@ fn a_flood_of_bad_frames_degrades_with_e2e_failed_and_the_estimate_recovers() {
     let before = estimates(&run(&mut gw, &reference_frames(0, 40 * S)));
     let settled = before.last().unwrap().clone();
     assert_eq!(settled.state, EstimateState::Valid);
+    let clean = InputProtection {
+        e2e_failed: false,
+        secoc_failed: None,
+    };
+    assert_eq!(gw.input_protection()[InputRole::Suspension], Some(clean));
     // 2 s of flood: three bad frames after every good suspension frame.
     let flood: Vec<_> = reference_frames(40 * S, 42 * S)
         .into_iter()
@@ -660,6 +665,11 @@ fn a_flood_of_bad_frames_degrades_with_e2e_failed_and_the_estimate_recovers() {
     let c = gw.counters();
     assert!(c.e2e_crc >= 600, "{} bad frames counted", c.e2e_crc);
     assert_eq!(c.e2e_invalid, 1);
+    // What the suspension's E2E DTC (U1100-82) tests: failed, and only
+    // for the suspension.
+    let p = gw.input_protection();
+    assert_eq!(p[InputRole::Suspension].map(|p| p.e2e_failed), Some(true));
+    assert_eq!(p[InputRole::Acceleration], Some(clean));
     assert!(
         during[2..].iter().all(|e| e.state == EstimateState::Degraded
             && e.reason == Some(StateReason::E2eFailed)),
@@ -675,6 +685,7 @@ fn a_flood_of_bad_frames_degrades_with_e2e_failed_and_the_estimate_recovers() {
     assert_ne!(after[2].state, EstimateState::Valid, "not straight back");
     assert_ne!(after[2].reason, Some(StateReason::E2eFailed));
     assert_eq!(after.last().unwrap().state, EstimateState::Valid);
+    assert_eq!(gw.input_protection()[InputRole::Suspension], Some(clean));
 }
 
 /// `can.e2e = false` reads frames recorded without protection: every frame

@@ -25,7 +25,7 @@ use inertiad_can::e2e::secoc::{SecOc, SecOcConfig, ToyotaFreshness};
 use inertiad_can::frame::CanFrame;
 use inertiad_config::{Config, SecOcInputConfig, SecOcLayout};
 use inertiad_estimator::estimate::{Estimate, EstimateState, StateReason};
-use inertiad_estimator::input::{Sample, SensorReading, Switches, VehicleStatus};
+use inertiad_estimator::input::{InputRole, Sample, SensorReading, Switches, VehicleStatus};
 use inertiad_gateway::mapping::InputMap;
 use inertiad_gateway::{Gateway, GatewayError, Output, SecOcKeys};
 use inertiad_testkit::{input_dbc_text, output_dbc_text};
@@ -327,6 +327,12 @@ fn a_seeded_flood_of_forged_frames_is_never_accepted() {
     assert_eq!(c.secoc_verified, before_verified + genuine_secured, "{c:?}");
     assert_eq!(c.decoded - decoded_before, genuine);
     assert_eq!(c.secoc_failing, 2, "both messages went failing once");
+    // What their SecOC DTCs (U1100-83, U1103-83) test; the acceleration
+    // has no SecOC, so its DTC's test is never completed.
+    let p = gw.input_protection();
+    assert_eq!(p[InputRole::Suspension].unwrap().secoc_failed, Some(true));
+    assert_eq!(p[InputRole::SeatBelts].unwrap().secoc_failed, Some(true));
+    assert_eq!(p[InputRole::Acceleration].unwrap().secoc_failed, None);
     assert_eq!(c.e2e_crc + c.e2e_wrong_sequence + c.e2e_repeated, 0);
     assert!(
         during[2..]

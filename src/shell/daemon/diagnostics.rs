@@ -43,10 +43,10 @@ use crate::diagnostics::{
 };
 use crate::estimator::calibration::{self, MAX_SPEED_MPS, References, StandingLog};
 use crate::estimator::estimate::{Estimate, StateReason};
-use crate::estimator::input::Sample;
+use crate::estimator::input::{InputRole, PerInput, Sample};
 use crate::frame::CanFrame;
 use crate::gateway::mapping::InputMap;
-use crate::gateway::{Counters, Gateway};
+use crate::gateway::{Counters, Gateway, InputProtection};
 use crate::shell::ShellError;
 use aes::Aes128;
 use cmac::digest::KeyInit;
@@ -289,6 +289,10 @@ pub struct Diagnostics {
     pub send_failures: u64,
     /// Requests answered.
     pub answered: u64,
+    /// The last estimate's reason was an input's staleness.
+    stale: bool,
+    /// Times the estimate went stale for want of an input (DID 0x0130).
+    stale_events: u64,
 }
 
 /// A seed for the seeds: the kernel's random bytes (`/dev/urandom`, there
@@ -370,6 +374,8 @@ impl Diagnostics {
             open_failing: false,
             send_failures: 0,
             answered: 0,
+            stale: false,
+            stale_events: 0,
             config: d,
         };
         me.set_config(config);
@@ -629,11 +635,34 @@ impl Diagnostics {
     }
 
     /// An estimate published: the DIDs read it, the DTCs' tests look at
-    /// its reason.
-    pub fn on_estimate(&mut self, e: &Estimate, counters: &Counters, estimates: u64) {
+    /// its reason and at each input's protection (E2E and SecOC).
+    pub fn on_estimate(
+        &mut self,
+        e: &Estimate,
+        protection: &PerInput<Option<InputProtection>>,
+        counters: &Counters,
+        estimates: u64,
+    ) {
         self.server.update_estimate(e);
         let r = e.reason;
+        let stale = matches!(
+            r,
+            Some(StateReason::SuspensionStale | StateReason::AccelerationStale)
+        );
+        if stale && !self.stale {
+            self.stale_events += 1;
+        }
+        self.stale = stale;
         let dtcs = self.server.dtcs_mut();
+        for role in InputRole::ALL {
+            // A role the configuration does not read, or without SecOC,
+            // leaves its DTC's test not completed.
+            let Some(p) = protection[role] else { continue };
+            dtcs.report(Dtc::e2e(role), p.e2e_failed);
+            if let Some(failed) = p.secoc_failed {
+                dtcs.report(Dtc::secoc(role), failed);
+            }
+        }
         dtcs.report(
             Dtc::SuspensionStale,
             r == Some(StateReason::SuspensionStale),
@@ -660,8 +689,12 @@ impl Diagnostics {
         self.server.set_input_statistics(InputStatistics {
             frames: counters.frames,
             decode_errors: counters.decode_errors + counters.wrong_length,
-            e2e_failures: counters.counter_frozen + counters.counter_jumps,
-            stale_events: 0,
+            e2e_failures: counters.counter_frozen
+                + counters.counter_jumps
+                + counters.e2e_crc
+                + counters.e2e_repeated
+                + counters.e2e_wrong_sequence,
+            stale_events: self.stale_events,
             estimates,
         });
         self.save_dtcs();

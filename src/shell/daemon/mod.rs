@@ -463,9 +463,10 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
         self.published += 1;
         if self.diag.is_some() {
             let counters = self.counters();
+            let protection = self.gateway.input_protection();
             let published = self.published;
             if let Some(d) = &mut self.diag {
-                d.on_estimate(&e, &counters, published);
+                d.on_estimate(&e, &protection, &counters, published);
             }
         }
         if let Some(tap) = &self.options.estimates {
