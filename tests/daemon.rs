@@ -235,6 +235,16 @@ impl Harness {
     /// As [`Harness::start`], with the secured inputs' keys (what `run`
     /// reads from the credentials).
     async fn start_with_keys(dir: &Path, config: &str, bus: MemoryBus, keys: SecOcKeys) -> Self {
+        Self::start_with(dir, config, bus, |o| o.secoc_keys = keys).await
+    }
+
+    /// As [`Harness::start`], with `edit` setting the options `run` sets.
+    async fn start_with(
+        dir: &Path,
+        config: &str,
+        bus: MemoryBus,
+        edit: impl FnOnce(&mut Options),
+    ) -> Self {
         let config_path = dir.join("inertiad.toml");
         std::fs::write(&config_path, config).unwrap();
         let (loaded, gateway) = daemon::load(&config_path).unwrap();
@@ -244,7 +254,7 @@ impl Harness {
         let (tap, estimates) = mpsc::unbounded_channel();
         let mut options = Options::new(config_path.clone());
         options.estimates = Some(tap);
-        options.secoc_keys = keys;
+        edit(&mut options);
         let task = tokio::spawn(daemon::run_daemon(
             loaded,
             gateway,
@@ -1746,4 +1756,61 @@ async fn a_reload_keeps_the_secured_inputs_freshness() {
     assert_eq!(report.health.reloads, 1);
     let c = report.counters;
     assert_eq!((c.secoc_failed(), c.secoc_verified), (0, 40), "{c:?}");
+}
+
+/// The UDS server's DTCs (`dtcs.bin` in the state directory) follow each
+/// input message's protection: 2 s of suspension frames with a wrong CRC
+/// fail the suspension's E2E DTC (U1100-82), and 2 s of secured belt frames
+/// of another trip (stale freshness) the belts' SecOC DTC (U1103-83); the
+/// acceleration's E2E DTC passed throughout, and its SecOC DTC (it has no
+/// SecOC) was never tested. The statuses are ISO 14229-1 D.2's, by hand.
+#[tokio::test(start_paused = true)]
+async fn the_e2e_and_secoc_dtcs_follow_each_inputs_protection() {
+    use inertiad::diagnostics::dtc::{Dtc, DtcStore};
+    use inertiad::estimator::input::InputRole;
+    use inertiad::shell::daemon::diagnostics::DTC_FILE;
+    let dir = tempfile::tempdir().unwrap();
+    let config = secured_belts_config(dir.path());
+    let mut keys = SecOcKeys::new(0);
+    keys.insert("inertiad-secoc-key", SECOC_KEY);
+    let bus = MemoryBus::with_interfaces(&["can0"]);
+    // `run`'s UDS server: its ISO-TP sockets cannot open on the memory bus
+    // (it retries), but its DTCs are tested and stored all the same.
+    let h = Harness::start_with(dir.path(), &config, bus, |o| {
+        o.secoc_keys = keys;
+        o.diagnostics = true;
+    })
+    .await;
+    let mut drive = Drive::new();
+    let good = merged(
+        drive.steady(0, 4 * S),
+        secured_belts(&config, 1, 0, 4 * S, 0),
+    );
+    let bad: Vec<_> = drive
+        .steady(4 * S, 6 * S)
+        .into_iter()
+        .map(|(t, f)| {
+            if f.id != 0x200 {
+                return (t, f);
+            }
+            let mut data = f.data().to_vec();
+            data[0] ^= 0x5A;
+            (t, CanFrame::classic(f.id, false, &data).unwrap())
+        })
+        .collect();
+    let bad = merged(bad, secured_belts(&config, 7, 4 * S, 6 * S, 40));
+    h.play("can0", &merged(good, bad)).await;
+    let (report, _) = h.stop().await;
+    assert!(report.counters.e2e_crc >= 150, "{:?}", report.counters);
+    let bytes = std::fs::read(dir.path().join(DTC_FILE)).unwrap();
+    let dtcs = DtcStore::from_bytes(&bytes).unwrap();
+    // Failed now, this cycle, pending, confirmed, since the clear, warning;
+    // completed: 0xAF.
+    assert_eq!(dtcs.status(Dtc::e2e(InputRole::Suspension)), 0xAF);
+    assert_eq!(dtcs.status(Dtc::secoc(InputRole::SeatBelts)), 0xAF);
+    // Completed, never failed: 0x00.
+    assert_eq!(dtcs.status(Dtc::e2e(InputRole::Acceleration)), 0x00);
+    assert_eq!(dtcs.status(Dtc::e2e(InputRole::VehicleStatus)), 0x00);
+    // Never tested since the clear, nor this cycle: 0x50.
+    assert_eq!(dtcs.status(Dtc::secoc(InputRole::Acceleration)), 0x50);
 }
