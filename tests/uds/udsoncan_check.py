@@ -242,7 +242,7 @@ check("DTCs failing", got == [(0xD10087, 0xAF)], got)
 r, _ = ask(ReadDTCInformation.make_request(sub.reportSupportedDTCs))
 ReadDTCInformation.interpret_response(r, sub.reportSupportedDTCs)
 got = {d.id: d.status.get_byte_as_int() for d in r.service_data.dtcs}
-check("DTCs supported", len(got) == 9 and got[0x522054] == 0x2E and got[0xD10187] == 0x50, got)
+check("DTCs supported", len(got) == 15 and got[0x522054] == 0x2E and got[0xD10187] == 0x50 and got[0xD10383] == 0x50, got)
 r, actions = ask(ClearDiagnosticInformation.make_request(0xFFFFFF))
 ClearDiagnosticInformation.interpret_response(r)
 check("clear", r.positive and actions == ["DtcsCleared"], (r.code_name, actions))
