@@ -525,14 +525,20 @@ fn with_lead_in(text: &str) -> String {
 /// names, after a lead-in frame ([`with_lead_in`]), written to `path`;
 /// returns its frames.
 fn write_drive(path: &Path, from_s: f64, to_s: f64, drop: impl Fn(f64, u32) -> bool) -> Vec<Frame> {
+    let text = drive_text(from_s, to_s, drop);
+    fs::write(path, &text).unwrap();
+    parse_log(&text)
+}
+
+/// `[from_s, to_s)` of the bundled drive, less the frames `drop(t, id)`
+/// names, after a lead-in frame ([`with_lead_in`]): a candump log.
+fn drive_text(from_s: f64, to_s: f64, drop: impl Fn(f64, u32) -> bool) -> String {
     let text: String = d_drive()
         .iter()
         .filter(|(t, id, _)| (from_s..to_s).contains(t) && !drop(*t, *id))
         .map(|(_, _, line)| line.as_str())
         .collect();
-    let text = with_lead_in(&text);
-    fs::write(path, &text).unwrap();
-    parse_log(&text)
+    with_lead_in(&text)
 }
 
 /// `inertiad replay --json` of a log with the reference configuration.
@@ -542,10 +548,16 @@ fn replay(log: &Path) -> Vec<Estimate> {
 
 /// `inertiad replay --json` of a log with a configuration of `config/`.
 fn replay_with(config: &str, log: &Path) -> Vec<Estimate> {
+    replay_args(&root().join(config), &[], log)
+}
+
+/// `inertiad replay --config CONFIG ARGS... --json` of a log.
+fn replay_args(config: &Path, args: &[&str], log: &Path) -> Vec<Estimate> {
     let out = Command::new(env!("CARGO_BIN_EXE_inertiad"))
         .arg("replay")
         .arg("--config")
-        .arg(root().join(config))
+        .arg(config)
+        .args(args)
         .args(["--json", "-q"])
         .arg(log)
         .output()
@@ -589,6 +601,13 @@ fn replay_captured_with(
     name: &str,
     frames: &[&Frame],
 ) -> HashMap<u64, Estimate> {
+    let path = write_captured(dir, name, frames);
+    by_update(&replay_with(config, &path), secs(frames[0].t_us))
+}
+
+/// Captured frames as a candump log `dir/name`, with their capture stamps;
+/// FD frames as FD frames with their flags.
+fn write_captured(dir: &Path, name: &str, frames: &[&Frame]) -> PathBuf {
     let text: String = frames
         .iter()
         .map(|f| {
@@ -605,7 +624,7 @@ fn replay_captured_with(
         .collect();
     let path = dir.join(name);
     fs::write(&path, text).unwrap();
-    by_update(&replay_with(config, &path), secs(frames[0].t_us))
+    path
 }
 
 /// One update as the bus saw it: the seven `VIPE_*` frames, decoded with
@@ -2879,5 +2898,403 @@ fn daemon_on_vcan_reads_fd_inputs_and_broadcasts_fd_frames() {
         worst_same.1 * 1e3,
         worst_same.2,
         valid_from as f64 * 0.1,
+    );
+}
+
+// ---------------------------------------------------------------------------
+// SecOC on vcan (docs/e2e.md, "SecOC on the inputs"): the seat-belt input
+// secured in Toyota's layout, the key a systemd credential.
+
+/// The SecOC test's key (never a real one).
+const SECOC_KEY: [u8; 16] = *b"vcan-secoc-key-1";
+
+/// The guest configuration with the seat-belt message secured in Toyota's
+/// layout (its 8-byte frame: 4 authentic bytes, 4 of freshness and
+/// authenticator), the DBCs beside it so that the host's replay reads it
+/// too.
+fn secured_guest_config(dir: &Path) -> PathBuf {
+    let path = vm_guest_config(dir, &[]);
+    let text =
+        fs::read_to_string(&path).unwrap() + "\n[can.seat_belts.secoc]\nlayout = \"toyota\"\n";
+    fs::write(&path, text).unwrap();
+    for dbc in ["reference_vehicle.dbc", "inertiad.dbc"] {
+        fs::copy(root().join("dbc").join(dbc), dir.join(dbc)).unwrap();
+    }
+    path
+}
+
+/// A candump log with its `SEAT_Belts` frames secured in trip `trip`, as
+/// the body controller sends them after a start in step with the daemon:
+/// the `k`-th frame of the trip has Toyota's reset counter `k / 256` and
+/// message counter `k mod 256` (docs/e2e.md). Each frame is decoded with
+/// the reference DBC, encoded again with the secured configuration (its
+/// E2E CRC then covers the 4 authentic bytes) and given its trailer by the
+/// codec's `SecOc::protect`, whose PDUs tests/e2e_cantools.rs checks
+/// against cantools' `apply_authenticator`. Returns the log and its number
+/// of belt frames.
+fn secure_belts(text: &str, config: &Path, trip: u16) -> (String, u64) {
+    use inertiad::config::Config;
+    use inertiad::frame::CanFrame;
+    use inertiad::gateway::mapping::InputMap;
+    use inertiad_can::e2e::secoc::{SecOc, SecOcConfig, ToyotaFreshness};
+    let secured = Config::from_toml_str(&fs::read_to_string(config).unwrap(), "secured").unwrap();
+    let mut plain = InputMap::new(&Config::reference(), input_db()).unwrap();
+    let mut map = InputMap::new(&secured, input_db()).unwrap();
+    let secoc = SecOc::new(SecOcConfig::toyota(BELTS_ID as u16), &SECOC_KEY).unwrap();
+    let mut k = 0u64;
+    let out = text
+        .lines()
+        .map(|line| {
+            let f = &parse_log(line)[0];
+            if f.id != BELTS_ID {
+                return format!("{line}\n");
+            }
+            let frame = CanFrame::classic(f.id, false, &f.data).unwrap();
+            // The drive's E2E counter (Profile 2: the low nibble of byte 1),
+            // which the map's decoding leaves to the E2E check.
+            let reading = inertiad::estimator::input::SensorReading {
+                alive_counter: Some(u64::from(f.data[1] & 0x0F)),
+                ..plain.decode(&frame).unwrap()
+            };
+            let (frame, _) = map.encode(&reading).unwrap().unwrap();
+            let mut data = frame.data().to_vec();
+            let payload = data[..4].to_vec();
+            let fv = ToyotaFreshness {
+                trip,
+                reset: (k / 256) as u32,
+                message: (k % 256) as u8,
+            };
+            secoc.protect(&payload, fv.value(), &mut data).unwrap();
+            k += 1;
+            let hex: String = data.iter().map(|b| format!("{b:02X}")).collect();
+            let (stamp_iface, _) = line.rsplit_once(' ').unwrap();
+            format!("{stamp_iface} {BELTS_ID:03X}#{hex}\n")
+        })
+        .collect();
+    (out, k)
+}
+
+/// `[from_s, to_s)` of the bundled drive after its lead-in frame, its belt
+/// frames secured in trip `trip` ([`secure_belts`]), written to `path`:
+/// its frames and number of belt frames.
+fn write_secured_drive(
+    path: &Path,
+    config: &Path,
+    from_s: f64,
+    to_s: f64,
+    trip: u16,
+) -> (Vec<Frame>, u64) {
+    let (text, belts) = secure_belts(&drive_text(from_s, to_s, |_, _| false), config, trip);
+    fs::write(path, &text).unwrap();
+    (parse_log(&text), belts)
+}
+
+/// A gzip file the script wrote to `$VCAN_OUT` (busybox gzip in the guest,
+/// the host's gzip here).
+fn gunzip(result: &VcanResult, name: &str) -> String {
+    let path = result.dir.join("files").join(name);
+    let out = Command::new("gzip")
+        .arg("-dc")
+        .arg(&path)
+        .output()
+        .unwrap_or_else(|e| panic!("gzip -dc {}: {e}", path.display()));
+    assert!(out.status.success(), "gzip -dc {}", path.display());
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// How many of its sigmas a broadcast is from an estimate, at worst over
+/// the mass, the payload, the COG and the inertia (each deviation less half
+/// the DBC's resolution, 0.05 kg, 0.5 mm, 0.5 kg·m², which the broadcast
+/// rounds to).
+fn sigmas_off(b: &Broadcast, e: &Estimate) -> f64 {
+    let s = &e.sigma;
+    let pairs = [
+        (b.mass, e.vehicle_mass_kg, s.vehicle_mass, 0.025),
+        (b.payload, e.payload_mass_kg, s.payload_mass, 0.025),
+        (b.cog[0], e.cog_x_m, s.cog_x, 0.000_25),
+        (b.cog[1], e.cog_y_m, s.cog_y, 0.000_25),
+        (b.cog[2], e.cog_z_m, s.cog_z, 0.000_25),
+        (b.inertia[0], e.inertia_xx_kgm2, s.inertia_xx, 0.25),
+        (b.inertia[1], e.inertia_yy_kgm2, s.inertia_yy, 0.25),
+        (b.inertia[2], e.inertia_zz_kgm2, s.inertia_zz, 0.25),
+    ];
+    pairs
+        .iter()
+        .map(|&(live, reference, sigma, half)| (((live - reference).abs() - half).max(0.0)) / sigma)
+        .fold(0.0, f64::max)
+}
+
+/// The trip counter of a `secoc-trip.json`.
+fn trip_counter(text: &str) -> u64 {
+    let v: serde_json::Value = serde_json::from_str(text).unwrap();
+    v["trip_counter"]
+        .as_u64()
+        .unwrap_or_else(|| panic!("{text}"))
+}
+
+/// SecOC on a live bus, in one boot: the seat-belt input secured in
+/// Toyota's layout, the key the systemd credential `inertiad-secoc-key`
+/// (`$CREDENTIALS_DIRECTORY`), the daemon reading and sending on vcan0.
+///
+/// - **Run 1** (a fresh state directory: trip 1): 75 s of drive D, its belt
+///   frames secured in trip 1, while cangen floods the belts' ID with
+///   random 8-byte frames for 60 s (200 a second, 25 times the belts' own
+///   rate). Not one forged frame accepted: `secoc_verified` is the drive's
+///   belt frames, `secoc_failed` every other frame on the ID. The
+///   broadcasts are DEGRADED while the flood lasts (docs/e2e.md: more than
+///   2 of the last 8 secured frames failed), their values within 3 sigma
+///   of `inertiad replay` of the clean drive at every update it calls
+///   VALID, and as replay of the captured frames (the flood included, with
+///   the key) state by state; VALID again within 8 s of the flood's end.
+///   Then candump's recording of the drive's first 6 s played again: its
+///   belt frames' freshness is old, each one fails.
+/// - **Run 2**: the daemon restarted on the same state directory, so trip
+///   2; the drive goes on (75–93 s) with the sender's belt frames in trip 2,
+///   as after a new start: every one verifies (a daemon that had not kept
+///   its trip counter would be in trip 1 and refuse them all), the estimate
+///   VALID at the end and as replay's of the drive from 6 s on; then the
+///   run 1 recording again, every belt frame of it refused in the new trip.
+#[test]
+fn daemon_on_vcan_with_secoc_accepts_no_forged_or_replayed_frame() {
+    let dir = tmp_dir("daemon-secoc");
+    let config = secured_guest_config(&dir);
+    let key = dir.join("secoc-key");
+    let key_hex: String = SECOC_KEY.iter().map(|b| format!("{b:02x}")).collect();
+    fs::write(&key, key_hex + "\n").unwrap();
+    let drive1 = dir.join("drive-1.log");
+    let (sent1, belts1) = write_secured_drive(&drive1, &config, 0.0, 75.0, 1);
+    let drive2 = dir.join("drive-2.log");
+    let (sent2, belts2) = write_secured_drive(&drive2, &config, 75.0, 93.0, 2);
+    let result = VcanRun::new("daemon-secoc", "daemon-secoc.sh")
+        .bin("inertiad", Path::new(env!("CARGO_BIN_EXE_inertiad")))
+        .input("inertiad.toml", &config)
+        .input("reference_vehicle.dbc", &dir.join("reference_vehicle.dbc"))
+        .input("inertiad.dbc", &dir.join("inertiad.dbc"))
+        .input("secoc-key", &key)
+        .input("drive-1.log", &drive1)
+        .input("drive-2.log", &drive2)
+        .arg("--script-timeout")
+        .arg("200")
+        .run();
+    let key_arg = key.to_str().unwrap();
+    let replay_trip = |trip: &str, log: &Path| {
+        replay_args(
+            &config,
+            &["--secoc-key", key_arg, "--secoc-trip", trip],
+            log,
+        )
+    };
+
+    // ---- Run 1: the flood, then the recording of the drive's start.
+    let log1 = result.file("daemon1.log");
+    assert_eq!(
+        result.file("status1").trim(),
+        "0",
+        "run 1 exit; log:\n{log1}"
+    );
+    assert_eq!(
+        trip_counter(&result.file("trip1.json")),
+        1,
+        "the first start's trip"
+    );
+    let drops = result.file("drops1");
+    assert!(drops.trim().is_empty(), "candump dropped frames:\n{drops}");
+    assert!(
+        !log1.contains(
+            &SECOC_KEY
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect::<String>()
+        )
+    );
+    let cap1 = parse_log(&gunzip(&result, "capture1.log.gz"));
+    let ev1 = events(&cap1);
+    let (flood, clean, replayed) = (
+        event(&ev1, "FLOOD"),
+        event(&ev1, "CLEAN"),
+        event(&ev1, "REPLAY"),
+    );
+    let inputs1 = input_frames(&cap1);
+    let (live1, again1): (Vec<&Frame>, Vec<&Frame>) =
+        inputs1.iter().partition(|f| f.t_us < replayed);
+    let drive_frames = drive_frames_in(&live1, &sent1);
+    let recorded: Vec<&Frame> = live1.iter().copied().filter(|f| f.t_us < flood).collect();
+    assert_eq!(again1.len(), recorded.len(), "the recording played again");
+    let recorded_belts = recorded.iter().filter(|f| f.id == BELTS_ID).count() as u64;
+    let on_belts_id = live1.iter().filter(|f| f.id == BELTS_ID).count() as u64;
+    let forged = on_belts_id - belts1;
+    let stats1 = statistics(&log1);
+    assert_eq!(stat(&stats1, "frames"), inputs1.len() as u64, "frames read");
+    assert_eq!(
+        stat(&stats1, "secoc_verified"),
+        belts1,
+        "verified: the drive's {belts1} belt frames, not one of the {forged} forged or the \
+         {recorded_belts} replayed"
+    );
+    assert_eq!(
+        stat(&stats1, "secoc_failed"),
+        forged + recorded_belts,
+        "failed: every forged and replayed frame"
+    );
+    assert!(forged >= 3_000, "only {forged} forged frames in 60 s");
+    for key in ["unknown_id", "wrong_length", "kernel_drops", "tx_dropped"] {
+        assert_eq!(stat(&stats1, key), 0, "{key}");
+    }
+    let epoch = inputs1[0].t_us;
+    let bs1 = broadcasts(&cap1);
+    let g1 = check_grid(&bs1, epoch);
+    let clean_ref = by_update(&replay_trip("1", &drive1), secs(sent1[0].t_us));
+    // Before the flood: replay's estimates of the clean drive.
+    let (before, worst_before) = compare_with_replay(
+        "before the flood",
+        &between(&bs1, 0, flood),
+        epoch,
+        &clean_ref,
+        1,
+        TOLERANCE,
+    );
+    // The whole run, flood and replayed recording included: what replay
+    // with the key makes of the same frames with the same stamps.
+    let captured = write_captured(&dir, "captured1.log", &inputs1);
+    let same = by_update(&replay_trip("1", &captured), secs(inputs1[0].t_us));
+    let (compared_same, worst_same) =
+        compare_with_replay("run 1 (same stamps)", &bs1, epoch, &same, 1, SAME_STAMPS);
+    // During the flood: DEGRADED (SecOC failing, as replay says), and the
+    // values within 3 sigma of the clean drive's.
+    let during = between(&bs1, flood + 1_000_000, clean);
+    assert!(
+        during.len() >= 550,
+        "{} broadcasts in the flood",
+        during.len()
+    );
+    for b in &during {
+        assert_eq!(
+            b.state,
+            EstimateState::Degraded,
+            "in the flood at {} µs",
+            b.t_us
+        );
+        let k = grid(b, epoch).0;
+        if let Some(r) = same.get(&k).filter(|r| r.state == EstimateState::Degraded) {
+            assert_eq!(
+                r.reason,
+                Some(inertiad::estimator::estimate::StateReason::SecOcFailed),
+                "replay's reason at update {k}"
+            );
+        }
+    }
+    let mut worst_sigmas = 0.0f64;
+    let mut in_sigma = 0;
+    for b in between(&bs1, flood, replayed) {
+        let k = grid(&b, epoch).0;
+        let Some(r) = clean_ref
+            .get(&k)
+            .filter(|r| r.state == EstimateState::Valid)
+        else {
+            continue;
+        };
+        let n = sigmas_off(&b, r);
+        assert!(
+            n <= 3.0,
+            "update {k} ({:.1} s) is {n:.2} sigma from the clean drive's: {b:?} vs {r:?}",
+            k as f64 * 0.1
+        );
+        worst_sigmas = worst_sigmas.max(n);
+        in_sigma += 1;
+    }
+    assert!(
+        in_sigma >= 600,
+        "only {in_sigma} updates compared in the flood"
+    );
+    let valid_again = bs1
+        .iter()
+        .find(|b| b.t_us > clean && b.state == EstimateState::Valid)
+        .unwrap_or_else(|| panic!("never VALID again after the flood"));
+    let recovery = secs(valid_again.t_us - clean);
+    assert!(
+        recovery <= 8.0,
+        "VALID again {recovery:.2} s after the flood"
+    );
+    assert!(
+        valid_again.t_us < replayed,
+        "VALID again before the drive's end"
+    );
+    println!(
+        "secoc run 1: {} input frames, the drive's up to {:.1} ms off its schedule; {forged} forged \
+         belt frames in {:.1} s, 0 accepted; {belts1} genuine verified; {recorded_belts} replayed \
+         (of {} recorded frames) refused; {} updates ({} superseded, worst {:.1} ms late); before \
+         the flood {before} as replay, worst |d| {:.2} kg, {:.1} mm, {:.1} kg·m²; the whole run \
+         as replay of the captured frames ({compared_same} updates) worst |d| {:.2} kg, {:.1} mm, \
+         {:.1} kg·m²; in the flood {in_sigma} updates within {worst_sigmas:.2} sigma of the clean \
+         drive's; VALID again {recovery:.2} s after it",
+        inputs1.len(),
+        off_schedule_ms(&drive_frames, &sent1),
+        secs(clean - flood),
+        recorded.len(),
+        bs1.len(),
+        g1.missing,
+        g1.worst_late_us as f64 / 1e3,
+        worst_before.0,
+        worst_before.1 * 1e3,
+        worst_before.2,
+        worst_same.0,
+        worst_same.1 * 1e3,
+        worst_same.2,
+    );
+
+    // ---- Run 2: restarted, trip 2; the recording again at the end.
+    let log2 = result.file("daemon2.log");
+    assert_eq!(
+        result.file("status2").trim(),
+        "0",
+        "run 2 exit; log:\n{log2}"
+    );
+    assert_eq!(
+        trip_counter(&result.file("trip2.json")),
+        2,
+        "kept and counted on"
+    );
+    let cap2 = parse_log(&gunzip(&result, "capture2.log.gz"));
+    let replayed2 = event(&events(&cap2), "REPLAY");
+    let inputs2 = input_frames(&cap2);
+    let (live2, again2): (Vec<&Frame>, Vec<&Frame>) =
+        inputs2.iter().partition(|f| f.t_us < replayed2);
+    drive_frames_in(&live2, &sent2);
+    assert_eq!(live2.len(), sent2.len(), "run 2's drive on the bus");
+    assert_eq!(again2.len(), recorded.len(), "the recording again");
+    let stats2 = statistics(&log2);
+    assert_eq!(
+        stat(&stats2, "secoc_verified"),
+        belts2,
+        "the restarted daemon verifies the next trip's {belts2} belt frames"
+    );
+    assert_eq!(
+        stat(&stats2, "secoc_failed"),
+        recorded_belts,
+        "and refuses the recording's {recorded_belts}"
+    );
+    let epoch2 = inputs2[0].t_us;
+    let bs2 = broadcasts(&cap2);
+    check_grid(&bs2, epoch2);
+    let drive2_bs = between(&bs2, 0, replayed2);
+    let ref2 = by_update(&replay_trip("2", &drive2), secs(sent2[0].t_us));
+    let (compared2, worst2) =
+        compare_with_replay("run 2", &drive2_bs, epoch2, &ref2, 60, TOLERANCE);
+    assert!(
+        compared2 >= 100,
+        "only {compared2} updates of run 2 compared"
+    );
+    assert_eq!(
+        drive2_bs.last().unwrap().state,
+        EstimateState::Valid,
+        "VALID at the end of run 2's drive"
+    );
+    println!(
+        "secoc run 2 (trip 2): {belts2} belt frames verified, the {recorded_belts} of the \
+         recording refused; {compared2} updates from 6 s as replay, worst |d| {:.2} kg, {:.1} mm, \
+         {:.1} kg·m²",
+        worst2.0,
+        worst2.1 * 1e3,
+        worst2.2
     );
 }
