@@ -3,7 +3,9 @@
 //! seeded random frames: Profile 2 and Profile 5 CRCs of 2,000 frames each
 //! (random lengths and data IDs), and 500 secured PDUs of random layouts,
 //! keys and freshness values, cantools' authenticator being AES-128-CMAC
-//! of the cryptography package. No mismatch is tolerated.
+//! of the cryptography package; and 500 of Toyota's synchronisation
+//! messages against opendbc's `build_sync_mac` written with that CMAC. No
+//! mismatch is tolerated.
 //!
 //! Fails, saying what to install, when `python3`, cantools or cryptography
 //! is missing: `tools/install-test-deps.sh` installs them.
@@ -173,6 +175,40 @@ fn secoc_pdus_match_cantools_apply_authenticator_on_500_random_layouts() {
                 "{config:?}"
             );
         }
+    }
+    assert_agree(&ours, &cases);
+}
+
+/// Toyota's synchronisation message (`ToyotaSync`) against opendbc's
+/// `build_sync_mac` written with the cryptography package's AES-CMAC and
+/// the `SECOC_SYNCHRONIZATION` layout (tools/e2e_reference.py), on 500
+/// seeded random keys, data IDs (the first Toyota's 0x0F) and trip and
+/// reset counters; each frame is verified back to its counters.
+#[test]
+fn toyota_sync_messages_match_opendbcs_build_sync_mac_on_500_random_counters() {
+    use inertiad_can::e2e::secoc::{SyncCounters, ToyotaSync};
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5F);
+    let mut cases = String::new();
+    let mut ours = Vec::new();
+    for i in 0..500 {
+        let data_id: u16 = if i == 0 { 0x0F } else { rng.random() };
+        let key: [u8; 16] = rng.random();
+        let counters = SyncCounters {
+            trip: rng.random(),
+            reset: rng.random_range(0..1 << 20),
+        };
+        let sync = ToyotaSync::new(data_id, &key);
+        let frame = sync.frame(counters).unwrap();
+        assert_eq!(sync.verify(&frame), Ok(counters));
+        writeln!(
+            cases,
+            "sync {data_id} {} {} {}",
+            hex(&key),
+            counters.trip,
+            counters.reset
+        )
+        .unwrap();
+        ours.push(hex(&frame));
     }
     assert_agree(&ours, &cases);
 }

@@ -211,6 +211,46 @@ fn check_config_refuses_a_secured_input_without_its_key_and_accepts_it_with_one(
     );
 }
 
+/// `[can.secoc_sync]` (docs/e2e.md): its identifier must not be an input
+/// message's, and its key credential is read like the inputs' (one of its
+/// own is needed when it names another).
+#[test]
+fn check_config_checks_the_sync_messages_identifier_and_key() {
+    let dir = temp_dir("secoc-check-sync");
+    let base = std::fs::read_to_string(secured_config(&dir)).unwrap();
+    let config = dir.join("sync.toml");
+    let creds = dir.join("credentials");
+    std::fs::create_dir_all(&creds).unwrap();
+    key_file(&creds, "inertiad-secoc-key", &format!("{KEY_HEX}\n"));
+    let check = |sync: &str| {
+        std::fs::write(&config, format!("{base}\n[can.secoc_sync]\n{sync}")).unwrap();
+        bin()
+            .args(["check-config", "--config", s(&config)])
+            .env("CREDENTIALS_DIRECTORY", &creds)
+            .output()
+            .unwrap()
+    };
+    let o = check("id = 0x200\n");
+    assert_eq!(o.status.code(), Some(78), "{}", stdout(&o));
+    assert!(
+        stderr(&o).contains("can.secoc_sync.id: 0x200 is the identifier of an input message"),
+        "{}",
+        stderr(&o)
+    );
+    let o = check("key = \"toyota-sync-key\"\n");
+    assert_eq!(o.status.code(), Some(78));
+    assert!(
+        stderr(&o).contains("can.secoc_sync.key") && stderr(&o).contains("`toyota-sync-key`"),
+        "{}",
+        stderr(&o)
+    );
+    key_file(&creds, "toyota-sync-key", &format!("{KEY_HEX}\n"));
+    let o = check("key = \"toyota-sync-key\"\n");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = check("");
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 #[test]
 fn replay_with_the_key_verifies_the_secured_frames_and_counts_the_forged_ones() {
     let dir = temp_dir("secoc-replay");

@@ -442,29 +442,37 @@ pub fn secoc_keys(
     source: SecOcKeySource<'_>,
 ) -> Result<crate::gateway::SecOcKeys, ShellError> {
     let mut keys = crate::gateway::SecOcKeys::new(0);
-    for input in config.can.inputs() {
-        let Some(secoc) = input.secoc else { continue };
-        if keys.get(&secoc.key).is_some() {
+    // The secured inputs' keys, then the synchronisation message's.
+    let named = config
+        .can
+        .inputs()
+        .filter_map(|input| Some((input.key("secoc.key"), &input.secoc?.key)))
+        .chain(
+            config
+                .can
+                .secoc_sync
+                .as_ref()
+                .map(|s| ("can.secoc_sync.key".to_owned(), &s.key)),
+        );
+    for (at, name) in named {
+        if keys.get(name).is_some() {
             continue;
         }
-        let at = input.key("secoc.key");
         let path = match source {
             SecOcKeySource::File(p) => p.to_path_buf(),
             SecOcKeySource::Credentials => match std::env::var_os("CREDENTIALS_DIRECTORY") {
-                Some(dir) => PathBuf::from(dir).join(&secoc.key),
+                Some(dir) => PathBuf::from(dir).join(name),
                 None => {
                     return Err(ShellError::Config(format!(
-                        "{at}: the key credential `{}` is missing: $CREDENTIALS_DIRECTORY is \
-                         not set (LoadCredential={}:/etc/inertiad/secoc-key in the unit)",
-                        secoc.key, secoc.key
+                        "{at}: the key credential `{name}` is missing: $CREDENTIALS_DIRECTORY is \
+                         not set (LoadCredential={name}:/etc/inertiad/secoc-key in the unit)"
                     )));
                 }
             },
         };
-        let key = read_secoc_key(&path).map_err(|e| {
-            ShellError::Config(format!("{at}: the key `{}` is missing: {e}", secoc.key))
-        })?;
-        keys.insert(&secoc.key, key);
+        let key = read_secoc_key(&path)
+            .map_err(|e| ShellError::Config(format!("{at}: the key `{name}` is missing: {e}")))?;
+        keys.insert(name, key);
     }
     Ok(keys)
 }

@@ -491,6 +491,16 @@ fn report(
             c.secoc_no_key
         );
     }
+    if c.secoc_sync_failed + c.secoc_sync_stale > 0 {
+        let _ = writeln!(
+            err,
+            "replay: SecOC: {} synchronisation messages verified, {} refused ({} wrong authenticator or length, {} with older counters)",
+            c.secoc_sync,
+            c.secoc_sync_failed + c.secoc_sync_stale,
+            c.secoc_sync_failed,
+            c.secoc_sync_stale
+        );
+    }
     if c.stamp_backwards > 0 {
         let _ = writeln!(
             err,

@@ -34,7 +34,7 @@ mod validate;
 
 pub use diagnostics::{DEFAULT_KEY_CREDENTIAL, DiagnosticsConfig};
 pub use e2e::{E2eInputConfig, StateMachineConfig};
-pub use secoc::{DEFAULT_SECOC_KEY_CREDENTIAL, SecOcInputConfig, SecOcLayout};
+pub use secoc::{DEFAULT_SECOC_KEY_CREDENTIAL, SecOcInputConfig, SecOcLayout, SecOcSyncConfig};
 
 use inertiad_estimator::input::{InputRole, PerInput};
 use inertiad_estimator::params::fixed_len;
@@ -132,6 +132,9 @@ pub struct CanConfig {
     /// false for logs recorded without it.
     #[serde(default = "e2e_on")]
     pub e2e: bool,
+    /// Toyota's SecOC synchronisation message, if the car sends one.
+    #[serde(default)]
+    pub secoc_sync: Option<SecOcSyncConfig>,
 }
 
 fn e2e_on() -> bool {

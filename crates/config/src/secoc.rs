@@ -227,6 +227,73 @@ impl SecOcInputConfig {
     }
 }
 
+/// Toyota's synchronisation message ID (opendbc's
+/// `SECOC_SYNCHRONIZATION`).
+pub const DEFAULT_SYNC_ID: u32 = 0x0F;
+
+fn default_sync_id() -> u32 {
+    DEFAULT_SYNC_ID
+}
+
+/// Toyota's SecOC synchronisation message (`[can.secoc_sync]`,
+/// docs/e2e.md): the sender's trip and reset counters, authenticated with
+/// the key of the inputs secured in Toyota's layout
+/// ([`inertiad_can::e2e::secoc::ToyotaSync`]). The gateway verifies it and
+/// starts those inputs' freshness at the counters it carries when they are
+/// newer than the last ones.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SecOcSyncConfig {
+    /// Its standard CAN identifier (default 0x0F).
+    #[serde(default = "default_sync_id")]
+    pub id: u32,
+    /// The 16-bit data ID authenticated with the counters; by default the
+    /// identifier.
+    #[serde(default)]
+    pub data_id: Option<u16>,
+    /// The credential of the key (its name, never the key).
+    #[serde(default = "default_key")]
+    pub key: String,
+}
+
+impl SecOcSyncConfig {
+    /// Toyota's: identifier 0x0F, the default key.
+    #[must_use]
+    pub fn toyota() -> Self {
+        Self {
+            id: DEFAULT_SYNC_ID,
+            data_id: None,
+            key: default_key(),
+        }
+    }
+
+    /// The data ID: the configured one, else the identifier.
+    #[must_use]
+    pub fn data_id(&self) -> u16 {
+        // A standard identifier (checked) fits 16 bits.
+        self.data_id
+            .unwrap_or_else(|| u16::try_from(self.id).unwrap_or(u16::MAX))
+    }
+
+    /// The values checked.
+    ///
+    /// # Errors
+    /// (field, what is wrong).
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        if self.id > 0x7FF {
+            return Err((
+                "id",
+                format!("{:#x} is not a standard (11-bit) identifier", self.id),
+            ));
+        }
+        SecOcInputConfig {
+            key: self.key.clone(),
+            ..SecOcInputConfig::toyota()
+        }
+        .check()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

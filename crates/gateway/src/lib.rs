@@ -41,6 +41,7 @@
 
 pub mod mapping;
 pub mod protection;
+mod sync;
 
 use crate::mapping::{InputMap, MappingError, OutputMap, Rejection};
 use inertiad_can::codec::Database;
@@ -77,6 +78,12 @@ pub enum GatewayError {
         key: String,
         /// The credential's name.
         name: String,
+    },
+    /// The synchronisation message's identifier is an input message's.
+    #[error("can.secoc_sync.id: {id:#x} is the identifier of an input message")]
+    SyncIdTaken {
+        /// The identifier.
+        id: u32,
     },
 }
 
@@ -188,6 +195,14 @@ pub struct Counters {
     /// Times a secured message's verification started failing (the
     /// estimate DEGRADED, `secoc_failed`).
     pub secoc_failing: u64,
+    /// Synchronisation messages verified (`[can.secoc_sync]`).
+    pub secoc_sync: u64,
+    /// Synchronisation messages whose authenticator did not match (or
+    /// too short, or no key), not used.
+    pub secoc_sync_failed: u64,
+    /// Verified synchronisation messages with counters older than the
+    /// last ones (a replay), not used.
+    pub secoc_sync_stale: u64,
 }
 
 impl Counters {
@@ -236,6 +251,9 @@ impl std::ops::Add for Counters {
             secoc_length: self.secoc_length + b.secoc_length,
             secoc_no_key: self.secoc_no_key + b.secoc_no_key,
             secoc_failing: self.secoc_failing + b.secoc_failing,
+            secoc_sync: self.secoc_sync + b.secoc_sync,
+            secoc_sync_failed: self.secoc_sync_failed + b.secoc_sync_failed,
+            secoc_sync_stale: self.secoc_sync_stale + b.secoc_sync_stale,
         }
     }
 }
@@ -329,6 +347,8 @@ pub struct Gateway {
     /// The secured inputs' first freshness value as a function of the trip
     /// counter, from the configuration.
     secoc_config: PerInput<Option<inertiad_config::SecOcInputConfig>>,
+    /// Toyota's synchronisation message, if configured.
+    sync: Option<sync::SyncReceiver>,
     /// Stamp of the first accepted frame: the update grid's origin.
     epoch_ns: Option<u64>,
     /// Stamp of the last accepted frame.
@@ -380,6 +400,12 @@ impl Gateway {
                 limit_ns: (limit_s * 1e9).round() as u64,
             })
         });
+        let sync = config.can.secoc_sync.as_ref().map(sync::SyncReceiver::new);
+        if let Some(s) = &sync
+            && inputs.ids().contains(&(s.id(), false))
+        {
+            return Err(GatewayError::SyncIdTaken { id: s.id() });
+        }
         Ok(Self {
             inputs,
             outputs: OutputMap::new(output_db, estimator.model().point_names())?,
@@ -388,6 +414,7 @@ impl Gateway {
             e2e,
             secoc: PerInput::default(),
             secoc_config: PerInput::from_fn(|role| config.can.input(role)?.secoc.cloned()),
+            sync,
             epoch_ns: None,
             last_stamp_ns: None,
             next_update_ns: None,
@@ -405,7 +432,9 @@ impl Gateway {
     /// (id, extended).
     #[must_use]
     pub fn input_ids(&self) -> Vec<(u32, bool)> {
-        self.inputs.ids()
+        let mut ids = self.inputs.ids();
+        ids.extend(self.sync.as_ref().map(|s| (s.id(), false)));
+        ids
     }
 
     /// Give the secured inputs their keys (by credential name) and start
@@ -443,8 +472,34 @@ impl Gateway {
                 stuck: false,
             });
         }
+        if let Some(s) = self.sync.as_mut() {
+            s.set_key(keys)?;
+        }
         self.secoc = guards;
         Ok(())
+    }
+
+    /// A verified synchronisation message's newer counters: the inputs
+    /// secured in Toyota's layout expect their trip and reset counters
+    /// with message counter 0 next, unless one has already accepted a
+    /// value at or beyond that.
+    fn resync(&mut self, counters: inertiad_can::e2e::secoc::SyncCounters) {
+        let first = inertiad_can::e2e::secoc::ToyotaFreshness {
+            trip: counters.trip,
+            reset: counters.reset,
+            message: 0,
+        }
+        .value();
+        for role in InputRole::ALL {
+            let toyota = self.secoc_config[role]
+                .as_ref()
+                .is_some_and(|c| c.layout == inertiad_config::SecOcLayout::Toyota);
+            if let (true, Some(g)) = (toyota, self.secoc[role].as_mut())
+                && g.freshness.latest_accepted().is_none_or(|l| l < first)
+            {
+                g.freshness = FreshnessState::expecting(first);
+            }
+        }
     }
 
     /// Carry the secured inputs' freshness over from `old` (a reloaded
@@ -460,6 +515,9 @@ impl Gateway {
             {
                 new.freshness = prev.freshness;
             }
+        }
+        if let (Some(new), Some(prev)) = (self.sync.as_mut(), old.sync.as_ref()) {
+            new.carry(prev);
         }
     }
 
@@ -762,6 +820,14 @@ impl Gateway {
     fn process(&mut self, t_ns: u64, frame: &CanFrame) {
         if frame.kind == FrameKind::Error {
             self.counters.error_frames += 1;
+            return;
+        }
+        if let Some(s) = self.sync.as_mut()
+            && s.matches(frame)
+        {
+            if let Some(counters) = s.receive(frame, &mut self.counters) {
+                self.resync(counters);
+            }
             return;
         }
         // SecOC before E2E: a forged frame must not move the E2E counter.

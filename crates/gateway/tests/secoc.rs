@@ -516,3 +516,125 @@ fn a_secured_input_that_never_verifies_degrades_the_estimate() {
     assert_eq!(gw.counters().secoc_failed(), 0);
     assert_eq!(got.last().unwrap().state, EstimateState::Valid);
 }
+
+/// Toyota's synchronisation messages for `(trip, reset)` pairs, made by
+/// the codec's `ToyotaSync` (tests/e2e_cantools.rs checks them against
+/// opendbc's `build_sync_mac` written with Python's cryptography).
+fn sync_frames(key: &[u8; 16], counters: &[(u16, u32)]) -> Vec<[u8; 8]> {
+    let sync = inertiad_can::e2e::secoc::ToyotaSync::new(0x0F, key);
+    counters
+        .iter()
+        .map(|&(trip, reset)| {
+            sync.frame(inertiad_can::e2e::secoc::SyncCounters { trip, reset })
+                .unwrap()
+        })
+        .collect()
+}
+
+/// The belts' frames from `from` to `to` (ns after T0), secured in
+/// Toyota's layout at trip and reset counters `(trip, reset)` from message
+/// counter 0, as a sender does after a synchronisation message; the other
+/// inputs as they are.
+fn belts_at(config: &Config, from: u64, to: u64, trip: u16, reset: u32) -> Vec<(u64, CanFrame)> {
+    let (i, _) = inertiad_testkit::reference_dbs();
+    let mut map = InputMap::new(config, i).unwrap();
+    let belts = SecOc::new(SecOcConfig::toyota(BELTS as u16), &KEY).unwrap();
+    let mut k = 0u64;
+    standing(from, to)
+        .iter()
+        .map(|(t, r)| {
+            let (mut f, _) = map.encode(r).unwrap().unwrap();
+            if f.id == BELTS {
+                let mut data = f.data().to_vec();
+                let payload = data[..4].to_vec();
+                let fv = ToyotaFreshness {
+                    trip,
+                    reset,
+                    message: (k % 256) as u8,
+                };
+                belts.protect(&payload, fv.value(), &mut data).unwrap();
+                k += 1;
+                f = CanFrame::classic(f.id, false, &data).unwrap();
+            }
+            (*t, f)
+        })
+        .collect()
+}
+
+/// The synchronisation message (`[can.secoc_sync]`, Toyota's layout on ID
+/// 0x0F): a verified one moves the
+/// Toyota-secured belts to its trip and reset counters, so the sender's
+/// frames after its reset verify where, without it, every one is outside
+/// the window; a new trip is learnt from the bus the same way. A forged
+/// one (one bit flipped) and a replayed older one change nothing, and the
+/// old counters' frames stay refused after it.
+#[test]
+fn a_verified_sync_message_moves_the_freshness_and_a_forged_or_replayed_one_does_not() {
+    let config = Config::reference()
+        .modified(|c| {
+            c.can.seat_belts.as_mut().unwrap().secoc = Some(SecOcInputConfig::toyota());
+            c.can.secoc_sync = Some(inertiad_config::SecOcSyncConfig::toyota());
+        })
+        .unwrap();
+    let syncs = sync_frames(&KEY, &[(TRIP, 5), (TRIP + 2, 0)]);
+    let sync = |t: u64, data: &[u8; 8]| (T0 + t, CanFrame::classic(0x0F, false, data).unwrap());
+    let gateway = || {
+        let (i, o) = inertiad_testkit::reference_dbs();
+        let mut gw = Gateway::new(&config, i, o, ChaCha8Rng::seed_from_u64(1)).unwrap();
+        gw.set_secoc_keys(&keys(TRIP)).unwrap();
+        gw
+    };
+    let mut gw = gateway();
+    assert!(gw.input_ids().contains(&(0x0F, false)), "the kernel filter");
+    // The trip's start: the belts verify from (TRIP, 0, 0).
+    run(&mut gw, &belts_at(&config, 0, 10 * S, TRIP, 0));
+    let c = gw.counters();
+    assert_eq!((c.secoc_verified, c.secoc_failed()), (100, 0), "{c:?}");
+    // The sender resets: a sync message with reset counter 5, then its
+    // frames from message counter 0.
+    let after_reset = belts_at(&config, 10 * S, 20 * S, TRIP, 5);
+    let mut control = gateway();
+    run(&mut control, &belts_at(&config, 0, 10 * S, TRIP, 0));
+    run(&mut control, &after_reset);
+    let c = control.counters();
+    assert_eq!(
+        (c.secoc_verified, c.secoc_failed()),
+        (100, 100),
+        "without the sync message not one frame of the reset sender verifies: {c:?}"
+    );
+    run(&mut gw, &[sync(10 * S - MS, &syncs[0])]);
+    let got = run(&mut gw, &after_reset);
+    let c = gw.counters();
+    assert_eq!(
+        (c.secoc_sync, c.secoc_verified, c.secoc_failed()),
+        (1, 200, 0),
+        "{c:?}"
+    );
+    assert_eq!(got.last().unwrap().state, EstimateState::Valid);
+    // The same message again (the sender repeats it) is verified and
+    // changes nothing; a forged one is refused.
+    let mut forged = syncs[1];
+    forged[7] ^= 0x01;
+    run(
+        &mut gw,
+        &[sync(20 * S, &syncs[0]), sync(20 * S + MS, &forged)],
+    );
+    let c = gw.counters();
+    assert_eq!((c.secoc_sync, c.secoc_sync_failed), (2, 1), "{c:?}");
+    // A new trip learnt from the bus: trip + 2 and its frames.
+    run(&mut gw, &[sync(20 * S + 2 * MS, &syncs[1])]);
+    run(&mut gw, &belts_at(&config, 21 * S, 30 * S, TRIP + 2, 0));
+    let c = gw.counters();
+    assert_eq!(
+        (c.secoc_sync, c.secoc_verified, c.secoc_failed()),
+        (3, 290, 0),
+        "{c:?}"
+    );
+    // The old sync message replayed: stale, and the old trip's frames
+    // stay refused.
+    run(&mut gw, &[sync(30 * S, &syncs[0])]);
+    run(&mut gw, &belts_at(&config, 31 * S, 33 * S, TRIP, 5));
+    let c = gw.counters();
+    assert_eq!(c.secoc_sync_stale, 1, "{c:?}");
+    assert_eq!((c.secoc_verified, c.secoc_failed()), (290, 20), "{c:?}");
+}

@@ -97,6 +97,8 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
             e2e_invalid = c.e2e_invalid,
             secoc_verified = c.secoc_verified,
             secoc_failed = c.secoc_failed(),
+            secoc_sync = c.secoc_sync,
+            secoc_sync_refused = c.secoc_sync_failed + c.secoc_sync_stale,
             error_frames = c.error_frames,
             bus_off = h.bus_off,
             error_passive = h.error_passive,

@@ -461,6 +461,99 @@ fn low_mask(bits: u32) -> u128 {
     }
 }
 
+/// The counters a Toyota synchronisation message carries: the trip counter
+/// and the reset counter (20 bits). Ordered as the freshness value orders
+/// them: trip first, then reset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
+pub struct SyncCounters {
+    /// The trip counter.
+    pub trip: u16,
+    /// The reset counter, 20 bits.
+    pub reset: u32,
+}
+
+/// Toyota's synchronisation message (opendbc `opendbc/car/secoc.py`,
+/// `build_sync_mac`; `SECOC_SYNCHRONIZATION`, identifier 0x0F, in its
+/// `toyota_secoc_pt.dbc`): 8 bytes, the trip counter (16 bits), the reset
+/// counter (20 bits) and a 28-bit authenticator, most significant first.
+/// The authenticator is the first 28 bits of AES-128-CMAC over the data ID
+/// (16 bits, the identifier), the trip counter and the reset counter
+/// zero-padded to 24 bits: exactly a [`SecOc`] PDU whose payload is the
+/// trip counter and whose 20-bit freshness value, sent whole, is the reset
+/// counter. A receiver checks the authenticator only; which counters it
+/// takes is the caller's rule (newer than the last ones).
+#[derive(Debug, Clone)]
+pub struct ToyotaSync {
+    secoc: SecOc,
+}
+
+impl ToyotaSync {
+    /// The message's length.
+    pub const LEN: usize = 8;
+
+    /// The synchronisation message of data ID `data_id` (Toyota: 0x0F)
+    /// with the caller's key.
+    #[must_use]
+    pub fn new(data_id: u16, key: &[u8; 16]) -> Self {
+        let config = SecOcConfig {
+            data_id,
+            payload_len: 2,
+            freshness_bits: 20,
+            freshness_tx_bits: 20,
+            mac_bits: 28,
+            acceptance_window: 1,
+        };
+        Self {
+            // The constants above are in range.
+            secoc: SecOc {
+                config,
+                cmac: Cmac::<Aes128>::new(key.into()),
+            },
+        }
+    }
+
+    /// The data ID.
+    #[must_use]
+    pub fn data_id(&self) -> u16 {
+        self.secoc.config.data_id
+    }
+
+    /// The message of `counters`, as the sender writes it.
+    ///
+    /// # Errors
+    /// [`SecOcError::FreshnessTooWide`] for a reset counter beyond 20 bits.
+    pub fn frame(&self, counters: SyncCounters) -> Result<[u8; Self::LEN], SecOcError> {
+        let mut out = [0u8; Self::LEN];
+        self.secoc.protect(
+            &counters.trip.to_be_bytes(),
+            u64::from(counters.reset),
+            &mut out,
+        )?;
+        Ok(out)
+    }
+
+    /// The counters of a received message whose authenticator matches.
+    ///
+    /// # Errors
+    /// [`VerifyError::TooShort`] for fewer than 8 bytes,
+    /// [`VerifyError::MacMismatch`] when the authenticator does not match.
+    pub fn verify(&self, data: &[u8]) -> Result<SyncCounters, VerifyError> {
+        if data.len() < Self::LEN {
+            return Err(VerifyError::TooShort {
+                len: data.len(),
+                needed: Self::LEN,
+            });
+        }
+        let trip = u16::from_be_bytes([data[0], data[1]]);
+        let reset = u32::try_from(get_bits(data, 16, 20)).unwrap_or(u32::MAX);
+        let mac = get_bits(data, 36, 28);
+        if self.secoc.authenticator(&data[..2], u64::from(reset)) != mac {
+            return Err(VerifyError::MacMismatch);
+        }
+        Ok(SyncCounters { trip, reset })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -718,5 +811,55 @@ mod tests {
             Err(SecOcError::BufferTooShort { len: 7, needed: 8 })
         );
         assert!(!format!("{secoc:?}").contains("cmac"));
+    }
+
+    /// The synchronisation message by hand: opendbc's `build_sync_mac` is
+    /// the CMAC of 0x000F, the trip counter and the reset counter shifted
+    /// left by 4 in 3 bytes; the frame is the trip counter, the reset
+    /// counter and the first 28 bits of it. Written out here with the
+    /// CMAC of RFC 4493's key, then the message read back; a flipped bit
+    /// anywhere is a mismatch.
+    #[test]
+    fn the_toyota_sync_message_is_trip_reset_and_the_cmac_of_both() {
+        let key: [u8; 16] = hex("2b7e151628aed2a6abf7158809cf4f3c").try_into().unwrap();
+        let sync = ToyotaSync::new(0x0F, &key);
+        let counters = SyncCounters {
+            trip: 0x1234,
+            reset: 0xA_BCDE,
+        };
+        let frame = sync.frame(counters).unwrap();
+        let mut cmac = Cmac::<Aes128>::new((&key).into());
+        cmac.update(&[0x00, 0x0F, 0x12, 0x34, 0xAB, 0xCD, 0xE0]);
+        let full = cmac.finalize().into_bytes();
+        let mac = u32::from_be_bytes([full[0], full[1], full[2], full[3]]) >> 4;
+        let expected = (u64::from(0x1234u16) << 48) | (0xA_BCDEu64 << 28) | u64::from(mac);
+        assert_eq!(u64::from_be_bytes(frame), expected);
+        assert_eq!(sync.verify(&frame), Ok(counters));
+        for bit in 0..64 {
+            let mut bad = frame;
+            bad[bit / 8] ^= 0x80 >> (bit % 8);
+            assert_eq!(
+                sync.verify(&bad),
+                Err(VerifyError::MacMismatch),
+                "bit {bit}"
+            );
+        }
+        assert_eq!(
+            sync.verify(&frame[..7]),
+            Err(VerifyError::TooShort { len: 7, needed: 8 })
+        );
+        assert!(matches!(
+            sync.frame(SyncCounters {
+                trip: 0,
+                reset: 1 << 20
+            }),
+            Err(SecOcError::FreshnessTooWide { .. })
+        ));
+        // Another data ID, another authenticator.
+        assert_eq!(
+            ToyotaSync::new(0x10, &key).verify(&frame),
+            Err(VerifyError::MacMismatch)
+        );
+        assert!(SyncCounters { trip: 2, reset: 0 } > SyncCounters { trip: 1, reset: 9 });
     }
 }

@@ -48,6 +48,20 @@ impl UncheckedConfig {
                 );
             }
         }
+        if let Some(sync) = &c.secoc_sync {
+            if let Err((field, reason)) = sync.check() {
+                return fail(format!("can.secoc_sync.{field}"), reason);
+            }
+            if !c.inputs().any(|i| {
+                i.secoc
+                    .is_some_and(|s| s.layout == crate::SecOcLayout::Toyota)
+            }) {
+                return fail(
+                    "can.secoc_sync",
+                    "no input is secured in Toyota's layout (`[can.<role>.secoc] layout = \"toyota\"`): nothing to synchronise",
+                );
+            }
+        }
         for input in c.inputs() {
             if input.message.is_empty() {
                 return fail(input.key("message"), "must not be empty");
@@ -272,6 +286,37 @@ mod tests {
         });
         assert_eq!(key, "can.seat_belts.secoc.mac_bits");
         assert_eq!(reason, "the generic layout needs it");
+    }
+
+    #[test]
+    fn a_sync_message_needs_a_toyota_secured_input_and_a_standard_id() {
+        use super::super::testing::refusal;
+        let sync = |doc: &mut toml_edit::DocumentMut| {
+            doc["can"]["secoc_sync"] = toml_edit::table();
+        };
+        let (key, reason) = refused(sync);
+        assert_eq!(key, "can.secoc_sync");
+        assert!(
+            reason.contains("no input is secured in Toyota's layout"),
+            "{reason}"
+        );
+        let secured = |doc: &mut toml_edit::DocumentMut| {
+            sync(doc);
+            doc["can"]["seat_belts"]["secoc"] = toml_edit::table();
+            doc["can"]["seat_belts"]["secoc"]["layout"] = value("toyota");
+        };
+        assert_eq!(refusal(secured), None);
+        let (key, reason) = refused(|doc| {
+            secured(doc);
+            doc["can"]["secoc_sync"]["id"] = value(0x800);
+        });
+        assert_eq!(key, "can.secoc_sync.id");
+        assert_eq!(reason, "0x800 is not a standard (11-bit) identifier");
+        let (key, _) = refused(|doc| {
+            secured(doc);
+            doc["can"]["secoc_sync"]["key"] = value("a/b");
+        });
+        assert_eq!(key, "can.secoc_sync.key");
     }
 
     #[test]
