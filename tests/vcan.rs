@@ -2910,12 +2910,12 @@ const SECOC_KEY: [u8; 16] = *b"vcan-secoc-key-1";
 
 /// The guest configuration with the seat-belt message secured in Toyota's
 /// layout (its 8-byte frame: 4 authentic bytes, 4 of freshness and
-/// authenticator), the DBCs beside it so that the host's replay reads it
-/// too.
+/// authenticator) and Toyota's synchronisation message on 0x0F, the DBCs
+/// beside it so that the host's replay reads it too.
 fn secured_guest_config(dir: &Path) -> PathBuf {
     let path = vm_guest_config(dir, &[]);
-    let text =
-        fs::read_to_string(&path).unwrap() + "\n[can.seat_belts.secoc]\nlayout = \"toyota\"\n";
+    let text = fs::read_to_string(&path).unwrap()
+        + "\n[can.seat_belts.secoc]\nlayout = \"toyota\"\n\n[can.secoc_sync]\n";
     fs::write(&path, text).unwrap();
     for dbc in ["reference_vehicle.dbc", "inertiad.dbc"] {
         fs::copy(root().join("dbc").join(dbc), dir.join(dbc)).unwrap();
@@ -2923,16 +2923,17 @@ fn secured_guest_config(dir: &Path) -> PathBuf {
     path
 }
 
-/// A candump log with its `SEAT_Belts` frames secured in trip `trip`, as
-/// the body controller sends them after a start in step with the daemon:
-/// the `k`-th frame of the trip has Toyota's reset counter `k / 256` and
-/// message counter `k mod 256` (docs/e2e.md). Each frame is decoded with
+/// A candump log with its `SEAT_Belts` frames secured in trip `trip` from
+/// reset counter `reset`, as the body controller sends them after a start
+/// in step with the daemon (or after a synchronisation message): the
+/// `k`-th frame has Toyota's reset counter `reset + k / 256` and message
+/// counter `k mod 256` (docs/e2e.md). Each frame is decoded with
 /// the reference DBC, encoded again with the secured configuration (its
 /// E2E CRC then covers the 4 authentic bytes) and given its trailer by the
 /// codec's `SecOc::protect`, whose PDUs tests/e2e_cantools.rs checks
 /// against cantools' `apply_authenticator`. Returns the log and its number
 /// of belt frames.
-fn secure_belts(text: &str, config: &Path, trip: u16) -> (String, u64) {
+fn secure_belts(text: &str, config: &Path, trip: u16, reset: u32) -> (String, u64) {
     use inertiad::config::Config;
     use inertiad::frame::CanFrame;
     use inertiad::gateway::mapping::InputMap;
@@ -2961,7 +2962,7 @@ fn secure_belts(text: &str, config: &Path, trip: u16) -> (String, u64) {
             let payload = data[..4].to_vec();
             let fv = ToyotaFreshness {
                 trip,
-                reset: (k / 256) as u32,
+                reset: reset + (k / 256) as u32,
                 message: (k % 256) as u8,
             };
             secoc.protect(&payload, fv.value(), &mut data).unwrap();
@@ -2984,9 +2985,42 @@ fn write_secured_drive(
     to_s: f64,
     trip: u16,
 ) -> (Vec<Frame>, u64) {
-    let (text, belts) = secure_belts(&drive_text(from_s, to_s, |_, _| false), config, trip);
+    let (text, belts) = secure_belts(&drive_text(from_s, to_s, |_, _| false), config, trip, 0);
     fs::write(path, &text).unwrap();
     (parse_log(&text), belts)
+}
+
+/// As [`write_secured_drive`] in trip `trip`, then, at `sync_s`, Toyota's
+/// synchronisation message with reset counter 1 (the codec's
+/// `ToyotaSync`, checked against opendbc's `build_sync_mac` in
+/// tests/e2e_cantools.rs) and the drive on to `to_s` with its belt frames
+/// from reset counter 1 and message counter 0, as the sender goes on after
+/// a reset: its frames, and the belt frames before and after the message.
+fn write_secured_drive_with_sync(
+    path: &Path,
+    config: &Path,
+    (from_s, sync_s, to_s): (f64, f64, f64),
+    trip: u16,
+) -> (Vec<Frame>, u64, u64) {
+    use inertiad_can::e2e::secoc::{SyncCounters, ToyotaSync};
+    let (before, belts_before) =
+        secure_belts(&drive_text(from_s, sync_s, |_, _| false), config, trip, 0);
+    let after: String = d_drive()
+        .iter()
+        .filter(|(t, _, _)| (sync_s..to_s).contains(t))
+        .map(|(_, _, line)| line.as_str())
+        .collect();
+    let (after, belts_after) = secure_belts(&after, config, trip, 1);
+    let first_after = parse_log(after.lines().next().unwrap())[0].t_us;
+    let frame = ToyotaSync::new(0x0F, &SECOC_KEY)
+        .frame(SyncCounters { trip, reset: 1 })
+        .unwrap();
+    let hex: String = frame.iter().map(|b| format!("{b:02X}")).collect();
+    let t = first_after - 1_000;
+    let sync = format!("({}.{:06}) can0 00F#{hex}\n", t / 1_000_000, t % 1_000_000);
+    let text = before + &sync + &after;
+    fs::write(path, &text).unwrap();
+    (parse_log(&text), belts_before, belts_after)
 }
 
 /// A gzip file the script wrote to `$VCAN_OUT` (busybox gzip in the guest,
@@ -3051,9 +3085,14 @@ fn trip_counter(text: &str) -> u64 {
 /// - **Run 2**: the daemon restarted on the same state directory, so trip
 ///   2; the drive goes on (75–93 s) with the sender's belt frames in trip 2,
 ///   as after a new start: every one verifies (a daemon that had not kept
-///   its trip counter would be in trip 1 and refuse them all), the estimate
-///   VALID at the end and as replay's of the drive from 6 s on; then the
-///   run 1 recording again, every belt frame of it refused in the new trip.
+///   its trip counter would be in trip 1 and refuse them all). At 93 s
+///   Toyota's synchronisation message (`[can.secoc_sync]`, 0x0F) says reset
+///   counter 1 and the sender goes on from message counter 0 there
+///   (93–99 s): its frames verify too (without the message they would all
+///   be refused, crates/gateway/tests/secoc.rs), so the message passed the
+///   kernel filters and was verified. The estimate VALID at the end and as
+///   replay's of the drive from 6 s on; then the run 1 recording again,
+///   every belt frame of it refused in the new trip.
 #[test]
 fn daemon_on_vcan_with_secoc_accepts_no_forged_or_replayed_frame() {
     let dir = tmp_dir("daemon-secoc");
@@ -3064,7 +3103,14 @@ fn daemon_on_vcan_with_secoc_accepts_no_forged_or_replayed_frame() {
     let drive1 = dir.join("drive-1.log");
     let (sent1, belts1) = write_secured_drive(&drive1, &config, 0.0, 75.0, 1);
     let drive2 = dir.join("drive-2.log");
-    let (sent2, belts2) = write_secured_drive(&drive2, &config, 75.0, 93.0, 2);
+    let (sent2, belts2, belts2_synced) =
+        write_secured_drive_with_sync(&drive2, &config, (75.0, 93.0, 99.0), 2);
+    // The input frames of run 2's drive (the sync message is not one).
+    let sent2_inputs: Vec<Frame> = sent2
+        .iter()
+        .filter(|f| INPUT_IDS.contains(&f.id))
+        .cloned()
+        .collect();
     let result = VcanRun::new("daemon-secoc", "daemon-secoc.sh")
         .bin("inertiad", Path::new(env!("CARGO_BIN_EXE_inertiad")))
         .input("inertiad.toml", &config)
@@ -3259,14 +3305,28 @@ fn daemon_on_vcan_with_secoc_accepts_no_forged_or_replayed_frame() {
     let inputs2 = input_frames(&cap2);
     let (live2, again2): (Vec<&Frame>, Vec<&Frame>) =
         inputs2.iter().partition(|f| f.t_us < replayed2);
-    drive_frames_in(&live2, &sent2);
-    assert_eq!(live2.len(), sent2.len(), "run 2's drive on the bus");
+    drive_frames_in(&live2, &sent2_inputs);
+    assert_eq!(live2.len(), sent2_inputs.len(), "run 2's drive on the bus");
+    assert_eq!(
+        cap2.iter().filter(|f| f.id == 0x0F && !f.extended).count(),
+        1,
+        "the synchronisation message on the bus"
+    );
     assert_eq!(again2.len(), recorded.len(), "the recording again");
     let stats2 = statistics(&log2);
     assert_eq!(
         stat(&stats2, "secoc_verified"),
-        belts2,
-        "the restarted daemon verifies the next trip's {belts2} belt frames"
+        belts2 + belts2_synced,
+        "the restarted daemon verifies the next trip's {belts2} belt frames, and after the \
+         synchronisation message the {belts2_synced} of the sender's new reset counter"
+    );
+    assert_eq!(
+        (
+            stat(&stats2, "secoc_sync"),
+            stat(&stats2, "secoc_sync_refused")
+        ),
+        (1, 0),
+        "the synchronisation message verified (through the kernel filters)"
     );
     assert_eq!(
         stat(&stats2, "secoc_failed"),
@@ -3290,8 +3350,8 @@ fn daemon_on_vcan_with_secoc_accepts_no_forged_or_replayed_frame() {
         "VALID at the end of run 2's drive"
     );
     println!(
-        "secoc run 2 (trip 2): {belts2} belt frames verified, the {recorded_belts} of the \
-         recording refused; {compared2} updates from 6 s as replay, worst |d| {:.2} kg, {:.1} mm, \
+        "secoc run 2 (trip 2): {belts2} belt frames verified, after the synchronisation message \
+         (reset 1) {belts2_synced} more; the {recorded_belts} of the recording refused; {compared2} updates from 6 s as replay, worst |d| {:.2} kg, {:.1} mm, \
          {:.1} kg·m²",
         worst2.0,
         worst2.1 * 1e3,

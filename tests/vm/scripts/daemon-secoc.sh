@@ -9,11 +9,13 @@
 #          frames before FLOOD) played again: old freshness values.
 #   run 2 (trip 2, the daemon restarted): $VCAN_IN/drive-2.log (the drive
 #          goes on, its belt frames secured in trip 2, as the sender after
-#          a new start), then (event REPLAY) the same recording again.
+#          a new start; in the middle Toyota's synchronisation message on
+#          00F, and the belts from its reset counter), then (event REPLAY)
+#          the same recording again.
 #
 # The key is the systemd credential `inertiad-secoc-key`
 # ($CREDENTIALS_DIRECTORY), as the packaged unit gives it. Back to the
-# host: capture<run>.log.gz (the input and VIPE IDs and the markers of the
+# host: capture<run>.log.gz (the input, sync and VIPE IDs and the markers of the
 # run's capture, gzip: the serial line is slow), daemon<run>.log,
 # status<run>, trip<run>.json (the state directory's trip counter after
 # the start), count<run> (every frame captured) and drops<run> (candump's
@@ -64,6 +66,6 @@ for run in 1 2; do
     vcan_capture_stop
     grep -c . "$full" >"$VCAN_OUT/count$run"
     grep DROPCOUNT "$full" >"$VCAN_OUT/drops$run" || true
-    grep -E ' (200|210|300|320|6A[0-467]|1FFFFFFE|1FFFFFFF)#' "$full" | gzip >"$VCAN_OUT/capture$run.log.gz"
+    grep -E ' (00F|200|210|300|320|6A[0-467]|1FFFFFFE|1FFFFFFF)#' "$full" | gzip >"$VCAN_OUT/capture$run.log.gz"
     echo "run $run: captured $(cat "$VCAN_OUT/count$run") lines, recording $(grep -c . "$VCAN_WORK/recorded.log")"
 done
