@@ -174,14 +174,16 @@ pub fn gateway(data: &[u8]) {
 }
 
 /// The reference gateway with its seat-belt message secured in Toyota's
-/// SecOC layout (a fixed key, trip 1), driven as [`gateway`]: besides
-/// its properties, no frame the fuzzer makes is ever verified (it would
-/// have to forge a 28-bit authenticator at a fresh value), whatever it
-/// sends on the secured identifier.
+/// SecOC layout and Toyota's synchronisation message on 0x0F (a fixed
+/// key, trip 1), driven as [`gateway`]: besides its properties, no frame
+/// the fuzzer makes is ever verified (it would have to forge a 28-bit
+/// authenticator at a fresh value), whatever it sends on the secured
+/// identifier or the synchronisation message's.
 pub fn gateway_secoc(data: &[u8]) {
     let gw = drive(secured_gateway(), data);
     let c = gw.counters();
     assert_eq!(c.secoc_verified, 0, "a forged frame verified: {c:?}");
+    assert_eq!(c.secoc_sync, 0, "a forged sync message verified: {c:?}");
 }
 
 fn secured_gateway() -> Gateway {
@@ -194,6 +196,7 @@ fn secured_gateway() -> Gateway {
                     if let Some(b) = c.can.seat_belts.as_mut() {
                         b.secoc = Some(inertiad::config::SecOcInputConfig::toyota());
                     }
+                    c.can.secoc_sync = Some(inertiad::config::SecOcSyncConfig::toyota());
                 })
                 .expect("the secured configuration is valid");
             let mut gw = Gateway::new(&config, input, output, ChaCha8Rng::seed_from_u64(1))
@@ -791,6 +794,15 @@ pub fn e2e(data: &[u8]) {
     if let Ok(v) = secoc.verify(payload, &mut state) {
         assert!(v.freshness > latest && v.freshness - latest <= config.acceptance_window);
         assert_eq!(state.latest_accepted(), Some(v.freshness));
+    }
+    // Toyota's synchronisation message: what verifies is what a sender
+    // of those counters writes.
+    let sync = inertiad_can::e2e::secoc::ToyotaSync::new(config.data_id, &head);
+    if let Ok(counters) = sync.verify(payload) {
+        assert_eq!(
+            sync.frame(counters).as_ref().map(|f| &f[..]),
+            Ok(&payload[..8])
+        );
     }
     let mut pdu = vec![0u8; config.secured_len()];
     let fv = latest;
