@@ -1680,6 +1680,80 @@ async fn a_restarted_daemon_starts_the_next_trip_and_rejects_the_last_ones_frame
     assert_eq!(persist::load_trip(dir.path()), Ok(0));
 }
 
+/// Toyota's synchronisation message (`[can.secoc_sync]`, docs/e2e.md): the
+/// daemon takes a newer one's counters, so the sender's frames at them
+/// verify, and keeps them in the state directory (`secoc-sync.json`).
+/// Restarted (trip 2), the same message again moves nothing (the sender's
+/// frames at those counters stay refused: they may have been seen), an
+/// older one is refused as stale, and the sender's next reset counter is
+/// taken and kept.
+#[tokio::test(start_paused = true)]
+async fn the_daemon_keeps_the_synchronisation_counters_and_takes_only_newer_ones_after_a_restart() {
+    use inertiad_can::e2e::secoc::{SyncCounters, ToyotaSync};
+    let dir = tempfile::tempdir().unwrap();
+    let config = secured_belts_config(dir.path()) + "\n[can.secoc_sync]\n";
+    let mut keys = SecOcKeys::new(0);
+    keys.insert("inertiad-secoc-key", SECOC_KEY);
+    let sync = |t: u64, trip: u16, reset: u32| {
+        let data = ToyotaSync::new(0x0F, &SECOC_KEY)
+            .frame(SyncCounters { trip, reset })
+            .unwrap();
+        (T0 + t, CanFrame::classic(0x0F, false, &data).unwrap())
+    };
+    let bus = MemoryBus::with_interfaces(&["can0"]);
+    let h = Harness::start_with_keys(dir.path(), &config, bus.clone(), keys.clone()).await;
+    assert_eq!(persist::load_sync(dir.path()), Ok(None));
+    // The car's trip 7, reset 3: its frames from message counter 0.
+    let belts = secured_belts(&config, 7, S, 4 * S, 3 * 256);
+    let n = belts.len() as u64;
+    h.play(
+        "can0",
+        &merged(
+            Drive::new().steady(0, 4 * S),
+            merged(vec![sync(S, 7, 3)], belts),
+        ),
+    )
+    .await;
+    let (report, _) = h.stop().await;
+    let c = report.counters;
+    assert_eq!(
+        (c.secoc_sync, c.secoc_verified, c.secoc_failed()),
+        (1, n, 0),
+        "{c:?}"
+    );
+    assert_eq!(
+        persist::load_sync(dir.path()),
+        Ok(Some(SyncCounters { trip: 7, reset: 3 }))
+    );
+
+    let h = Harness::start_with_keys(dir.path(), &config, bus.clone(), keys.clone()).await;
+    assert_eq!(persist::load_trip(dir.path()), Ok(2));
+    let same = secured_belts(&config, 7, 5 * S, 6 * S, 3 * 256 + 40);
+    let next = secured_belts(&config, 7, 6 * S, 9 * S, 4 * 256);
+    let (m, k) = (same.len() as u64, next.len() as u64);
+    let frames = merged(
+        merged(
+            vec![sync(5 * S - MS, 7, 3), sync(6 * S - 2 * MS, 7, 2)],
+            same,
+        ),
+        merged(vec![sync(6 * S - MS, 7, 4)], next),
+    );
+    h.play("can0", &merged(Drive::new().steady(0, 9 * S), frames))
+        .await;
+    let (report, _) = h.stop().await;
+    let c = report.counters;
+    assert_eq!(
+        (c.secoc_sync, c.secoc_sync_stale, c.secoc_sync_failed),
+        (2, 1, 0),
+        "the same message, an older one refused, the next taken: {c:?}"
+    );
+    assert_eq!((c.secoc_failed(), c.secoc_verified), (m, k), "{c:?}");
+    assert_eq!(
+        persist::load_sync(dir.path()),
+        Ok(Some(SyncCounters { trip: 7, reset: 4 }))
+    );
+}
+
 /// A secured input without its key is a configuration error at start:
 /// the daemon does not start (no READY), naming the input's key.
 #[tokio::test(start_paused = true)]

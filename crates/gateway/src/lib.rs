@@ -94,6 +94,10 @@ pub struct SecOcKeys {
     keys: Vec<(String, [u8; 16])>,
     /// The trip counter (the daemon's, one more at each start).
     pub trip: u16,
+    /// The synchronisation message's counters that a newer one must pass
+    /// (the daemon's from the last one it took); `None`: the trip's start,
+    /// `trip` with reset counter 0.
+    pub sync_floor: Option<inertiad_can::e2e::secoc::SyncCounters>,
 }
 
 impl std::fmt::Debug for SecOcKeys {
@@ -105,6 +109,7 @@ impl std::fmt::Debug for SecOcKeys {
                 &self.keys.iter().map(|(n, _)| n).collect::<Vec<_>>(),
             )
             .field("trip", &self.trip)
+            .field("sync_floor", &self.sync_floor)
             .finish()
     }
 }
@@ -116,6 +121,7 @@ impl SecOcKeys {
         Self {
             keys: Vec::new(),
             trip,
+            sync_floor: None,
         }
     }
 
@@ -519,6 +525,14 @@ impl Gateway {
         if let (Some(new), Some(prev)) = (self.sync.as_mut(), old.sync.as_ref()) {
             new.carry(prev);
         }
+    }
+
+    /// The counters of the newest synchronisation message taken (at first
+    /// the floor it must pass), when one is configured and keyed: the
+    /// daemon keeps them in its state directory.
+    #[must_use]
+    pub fn secoc_sync_counters(&self) -> Option<inertiad_can::e2e::secoc::SyncCounters> {
+        self.sync.as_ref().and_then(sync::SyncReceiver::latest)
     }
 
     /// Frame counters so far.

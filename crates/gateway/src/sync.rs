@@ -40,8 +40,8 @@ impl SyncReceiver {
         frame.id == self.config.id && !frame.extended && frame.kind != FrameKind::Remote
     }
 
-    /// The key, and the counters of the trip's start (`keys.trip`, reset
-    /// 0): the receivers' freshness starts there.
+    /// The key, and the counters a newer message must pass:
+    /// `keys.sync_floor`, else the trip's start (`keys.trip`, reset 0).
     pub(crate) fn set_key(&mut self, keys: &SecOcKeys) -> Result<(), GatewayError> {
         let key = keys
             .get(&self.config.key)
@@ -50,11 +50,16 @@ impl SyncReceiver {
                 name: self.config.key.clone(),
             })?;
         self.sync = Some(ToyotaSync::new(self.config.data_id(), key));
-        self.latest = SyncCounters {
+        self.latest = keys.sync_floor.unwrap_or(SyncCounters {
             trip: keys.trip,
             reset: 0,
-        };
+        });
         Ok(())
+    }
+
+    /// The newest counters taken (at first the floor), once keyed.
+    pub(crate) fn latest(&self) -> Option<SyncCounters> {
+        self.sync.as_ref().map(|_| self.latest)
     }
 
     /// Keep the newest counters of `old` (a reloaded predecessor).

@@ -270,6 +270,10 @@ struct Daemon<B, C, N> {
     time: TimeBase,
     last: Option<Estimate>,
     last_state: Option<(EstimateState, Option<StateReason>)>,
+    /// The synchronisation message's counters in the state directory (or
+    /// the floor read from it), to write them when the gateway takes newer
+    /// ones.
+    sync_kept: Option<inertiad_can::e2e::secoc::SyncCounters>,
     last_good: Option<Estimate>,
     restored: Option<Estimate>,
     persistence: PersistSchedule,
@@ -335,6 +339,7 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
             time: TimeBase::default(),
             last: None,
             last_state: None,
+            sync_kept: None,
             last_good: None,
             restored: None,
             status: String::new(),
@@ -381,9 +386,15 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
         let trip = persist::next_trip(&dir)?;
         let mut keys = self.options.secoc_keys.clone();
         keys.trip = trip;
+        // A synchronisation message must be newer than the last one taken
+        // (written before the frame after it was read).
+        if self.loaded.config.can.secoc_sync.is_some() {
+            keys.sync_floor = persist::load_sync(&dir)?;
+        }
         self.gateway
             .set_secoc_keys(&keys)
             .map_err(|e| format!("{}: {e}", self.loaded.source))?;
+        self.sync_kept = self.gateway.secoc_sync_counters();
         self.loaded.secoc = Some(keys);
         info!(
             trip_counter = trip,
@@ -419,11 +430,33 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
         let t_ns = self.time.map(t_ns);
         self.count_error_frame(i, &rx.frame);
         self.gateway.handle_frame(t_ns, &rx.frame);
+        self.keep_sync();
         if let Some(d) = &mut self.diag {
             d.on_frame(t_ns, &rx.frame);
         }
         self.drain_gateway();
         self.flush_tx();
+    }
+
+    /// Write the synchronisation message's counters when the gateway has
+    /// taken newer ones, before the next frame is read.
+    fn keep_sync(&mut self) {
+        let Some(c) = self.gateway.secoc_sync_counters() else {
+            return;
+        };
+        if self.sync_kept == Some(c) {
+            return;
+        }
+        self.sync_kept = Some(c);
+        let dir = PathBuf::from(&self.loaded.config.daemon.state_directory);
+        match persist::save_sync(&dir, c) {
+            Ok(()) => info!(
+                trip_counter = c.trip,
+                reset_counter = c.reset,
+                "SecOC: synchronised"
+            ),
+            Err(e) => warn!(error = %e, "SecOC: cannot keep the synchronisation counters"),
+        }
     }
 
     /// Move the gateway's output frames to the transmit queue (a newer

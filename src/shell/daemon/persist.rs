@@ -15,6 +15,7 @@
 use super::super::load::{self, MAX_STATE_BYTES};
 use crate::estimator::estimate::Estimate;
 use crate::estimator::seat_evidence::ledger::Ledger;
+use inertiad_can::e2e::secoc::SyncCounters;
 use serde::{Deserialize, Serialize};
 use std::fs::{self, File};
 use std::io::{self, Write};
@@ -205,6 +206,71 @@ pub fn load_trip(dir: &Path) -> Result<u16, String> {
         ));
     }
     Ok(file.trip_counter)
+}
+
+/// File name of the counters last learnt from Toyota's SecOC
+/// synchronisation message, in the state directory.
+pub const SYNC_FILE: &str = "secoc-sync.json";
+
+/// The trip and reset counters of the last synchronisation message the
+/// daemon took (`[can.secoc_sync]`, docs/e2e.md), written when they
+/// change, before the next frame is read: after a restart only a newer
+/// message moves the receivers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SyncFile {
+    /// Format version ([`FORMAT`]).
+    pub format: u32,
+    /// The trip counter.
+    pub trip_counter: u16,
+    /// The reset counter (20 bits).
+    pub reset_counter: u32,
+}
+
+/// The counters last written in `dir`, if any.
+///
+/// # Errors
+/// A file that cannot be read or parsed, with its path and why.
+pub fn load_sync(dir: &Path) -> Result<Option<SyncCounters>, String> {
+    let path = dir.join(SYNC_FILE);
+    let bytes = match load::read_regular(&path, MAX_STATE_BYTES) {
+        Ok(b) => b,
+        Err(e) if e.is_missing() => return Ok(None),
+        Err(e) => return Err(format!("{}: {e}", path.display())),
+    };
+    let file: SyncFile = serde_json::from_slice(&bytes)
+        .map_err(|e| format!("{}:{}:{}: {e}", path.display(), e.line(), e.column()))?;
+    if file.format != FORMAT {
+        return Err(format!(
+            "{}: format {} (this version reads {FORMAT})",
+            path.display(),
+            file.format
+        ));
+    }
+    Ok(Some(SyncCounters {
+        trip: file.trip_counter,
+        reset: file.reset_counter,
+    }))
+}
+
+/// Write the learnt counters to `dir`, atomically.
+///
+/// # Errors
+/// The file cannot be written, in words.
+pub fn save_sync(dir: &Path, counters: SyncCounters) -> Result<(), String> {
+    let path = dir.join(SYNC_FILE);
+    let file = SyncFile {
+        format: FORMAT,
+        trip_counter: counters.trip,
+        reset_counter: counters.reset,
+    };
+    let write = || -> io::Result<()> {
+        fs::create_dir_all(dir)?;
+        let mut text = serde_json::to_vec_pretty(&file).map_err(io::Error::other)?;
+        text.push(b'\n');
+        write_atomically(dir, &path, ".secoc-sync-", &text)
+    };
+    write().map_err(|e| format!("{}: cannot write: {e}", path.display()))
 }
 
 /// Start a trip: the counter in `dir` plus one (wrapping at 16 bits, as
