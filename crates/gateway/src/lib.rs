@@ -651,8 +651,8 @@ impl Gateway {
     /// its data may be used (its check passed and its message's state
     /// machine is VALID). Failures are counted by kind; while the state
     /// machine is INVALID the estimate is DEGRADED (`e2e_failed`).
-    fn e2e_passes(&mut self, t_ns: u64, frame: &CanFrame) -> bool {
-        let Some((role, profile, len)) = self.inputs.protection(frame) else {
+    fn e2e_passes(&mut self, input: Option<usize>, t_ns: u64, frame: &CanFrame) -> bool {
+        let Some((role, profile, len)) = input.and_then(|i| self.inputs.protection_at(i)) else {
             return true;
         };
         if frame.kind == FrameKind::Remote {
@@ -707,8 +707,8 @@ impl Gateway {
     /// failure is counted by kind; while failures keep coming (more than 2
     /// in the last 8 frames, or 8 in a row before any verified, until 6
     /// verified in a row) the estimate is DEGRADED (`secoc_failed`).
-    fn secoc_passes(&mut self, frame: &CanFrame) -> bool {
-        let Some((role, _)) = self.inputs.secured(frame) else {
+    fn secoc_passes(&mut self, input: Option<usize>, frame: &CanFrame) -> bool {
+        let Some((role, _)) = input.and_then(|i| self.inputs.secured_at(i)) else {
             return true;
         };
         if frame.kind == FrameKind::Remote {
@@ -764,11 +764,13 @@ impl Gateway {
             self.counters.error_frames += 1;
             return;
         }
+        // One lookup of the frame's input for the checks and the decode.
+        let input = self.inputs.input_of(frame);
         // SecOC before E2E: a forged frame must not move the E2E counter.
-        if !self.secoc_passes(frame) || !self.e2e_passes(t_ns, frame) {
+        if !self.secoc_passes(input, frame) || !self.e2e_passes(input, t_ns, frame) {
             return;
         }
-        let reading = match self.inputs.decode(frame) {
+        let reading = match self.inputs.decode_at(input, frame) {
             Ok(r) => r,
             Err(rejection) => {
                 let c = &mut self.counters;

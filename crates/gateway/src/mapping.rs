@@ -654,7 +654,13 @@ impl InputMap {
     /// is secured with SecOC), where the input has one.
     #[must_use]
     pub fn protection(&self, frame: &CanFrame) -> Option<(InputRole, Profile, usize)> {
-        let input = &self.inputs[self.role_of(frame)?];
+        self.protection_at(self.role_of(frame)?)
+    }
+
+    /// [`InputMap::protection`] of the input at `i` (from
+    /// [`InputMap::input_of`]).
+    pub(crate) fn protection_at(&self, i: usize) -> Option<(InputRole, Profile, usize)> {
+        let input = &self.inputs[i];
         let profile = input.e2e?;
         Some((input.role, profile, self.protected_len(input)))
     }
@@ -669,7 +675,12 @@ impl InputMap {
     /// The SecOC layout of the input `frame` belongs to, where it has one.
     #[must_use]
     pub fn secured(&self, frame: &CanFrame) -> Option<(InputRole, SecOcConfig)> {
-        let input = &self.inputs[self.role_of(frame)?];
+        self.secured_at(self.role_of(frame)?)
+    }
+
+    /// [`InputMap::secured`] of the input at `i` (from [`InputMap::input_of`]).
+    pub(crate) fn secured_at(&self, i: usize) -> Option<(InputRole, SecOcConfig)> {
+        let input = &self.inputs[i];
         Some((input.role, input.secoc?))
     }
 
@@ -685,6 +696,13 @@ impl InputMap {
         self.inputs[self.by_role[role]?].e2e
     }
 
+    /// The input `frame` belongs to, as an index for the `*_at` methods:
+    /// the gateway looks a frame up once for its SecOC and E2E checks and
+    /// its decode.
+    pub(crate) fn input_of(&self, frame: &CanFrame) -> Option<usize> {
+        self.role_of(frame)
+    }
+
     fn role_of(&self, frame: &CanFrame) -> Option<usize> {
         // The DBC's own lookup matches identifier and format exactly, and
         // no two inputs read one message: the same input.
@@ -698,13 +716,26 @@ impl InputMap {
     ///
     /// # Errors
     /// The [`Rejection`] saying why the frame carries no reading.
+    pub fn decode(&mut self, frame: &CanFrame) -> Result<SensorReading, Rejection> {
+        self.decode_at(self.role_of(frame), frame)
+    }
+
+    /// [`InputMap::decode`] of a frame of the input at `input` (from
+    /// [`InputMap::input_of`]; `None`: no input's).
+    ///
+    /// # Errors
+    /// As [`InputMap::decode`].
     #[expect(
         clippy::cast_possible_truncation,
         clippy::cast_sign_loss,
         reason = "an alive counter is an unsigned integer signal (checked when the map is built), so it decodes to a whole number in range"
     )]
-    pub fn decode(&mut self, frame: &CanFrame) -> Result<SensorReading, Rejection> {
-        let Some(i) = self.role_of(frame) else {
+    pub(crate) fn decode_at(
+        &mut self,
+        input: Option<usize>,
+        frame: &CanFrame,
+    ) -> Result<SensorReading, Rejection> {
+        let Some(i) = input else {
             return Err(Rejection::UnknownId);
         };
         let input = &mut self.inputs[i];

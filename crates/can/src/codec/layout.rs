@@ -102,7 +102,23 @@ impl Layout {
         reason = "the shifted word is masked to the signal's at most 64 bits"
     )]
     pub(crate) fn extract(&self, data: &[u8]) -> u64 {
-        let bytes = &data[usize::from(self.first)..self.end()];
+        let first = usize::from(self.first);
+        if let Some(word) = data.get(first..first + 8)
+            && self.len <= 8
+        {
+            // Eight bytes read as one word (one load, not a loop over the
+            // signal's bytes): the signal's `len` bytes are its low bytes
+            // (Intel) or its high ones (Motorola), the rest are shifted or
+            // masked away.
+            let word: [u8; 8] = word.try_into().unwrap_or_default();
+            let word = if self.big_endian {
+                u64::from_be_bytes(word) >> (8 * (8 - u32::from(self.len)))
+            } else {
+                u64::from_le_bytes(word)
+            };
+            return (word >> self.shift) & self.mask;
+        }
+        let bytes = &data[first..self.end()];
         let word = if self.len <= 8 {
             u128::from(assemble_u64(bytes, self.big_endian))
         } else {
@@ -119,6 +135,28 @@ impl Layout {
         reason = "each step takes one byte of the word on purpose"
     )]
     pub(crate) fn insert(&self, data: &mut [u8], raw: u64) {
+        let first = usize::from(self.first);
+        if let Some(bytes) = data.get_mut(first..first + 8)
+            && self.len <= 8
+        {
+            // As `extract`: the eight bytes from the first as one word, the
+            // signal's bits replaced, the word stored back.
+            let at = if self.big_endian {
+                8 * (8 - u32::from(self.len))
+            } else {
+                0
+            };
+            let word_mask = (self.mask << self.shift) << at;
+            let value = ((raw & self.mask) << self.shift) << at;
+            let old: [u8; 8] = (&*bytes).try_into().unwrap_or_default();
+            let new = if self.big_endian {
+                ((u64::from_be_bytes(old) & !word_mask) | value).to_be_bytes()
+            } else {
+                ((u64::from_le_bytes(old) & !word_mask) | value).to_le_bytes()
+            };
+            bytes.copy_from_slice(&new);
+            return;
+        }
         let len = usize::from(self.len);
         let word_mask = u128::from(self.mask) << self.shift;
         let word = u128::from(raw & self.mask) << self.shift;
@@ -207,6 +245,18 @@ mod tests {
                 layout.insert(&mut data, bits);
                 let mask = if size == 64 { u64::MAX } else { (1 << size) - 1 };
                 prop_assert_eq!(layout.extract(&data), bits & mask);
+                // A payload that ends where the signal does (read and written
+                // byte by byte unless the signal spans eight bytes) holds the
+                // same bits as the longer one (read and written as one word).
+                let mut short = data[..layout.end()].to_vec();
+                prop_assert_eq!(layout.extract(&short), bits & mask);
+                layout.insert(&mut short, !bits);
+                prop_assert_eq!(layout.extract(&short), !bits & mask);
+                let mut long = data;
+                long[..layout.end()].copy_from_slice(&short);
+                prop_assert_eq!(layout.extract(&long), !bits & mask);
+                layout.insert(&mut long, bits);
+                prop_assert_eq!(&long[..], &data[..]);
                 let owned: Vec<usize> = layout.bits().collect();
                 prop_assert_eq!(owned.len() as u64, size);
                 for bit in 0..512 {

@@ -547,8 +547,11 @@ impl Signal {
     )]
     pub(crate) fn physical_from_bits(&self, bits: u64) -> f64 {
         match self.value_type {
-            ValueType::Unsigned => self.scale_int(i128::from(bits)),
-            ValueType::Signed => self.scale_int(i128::from(sign_extend(bits, self.size))),
+            ValueType::Unsigned => self.scale_int(i128::from(bits), bits as f64),
+            ValueType::Signed => {
+                let raw = sign_extend(bits, self.size);
+                self.scale_int(i128::from(raw), raw as f64)
+            }
             ValueType::Float32 => self.scale_float(f64::from(f32::from_bits(bits as u32))),
             ValueType::Float64 => self.scale_float(f64::from_bits(bits)),
         }
@@ -624,16 +627,20 @@ impl Signal {
         self.value_description(key)
     }
 
+    /// The physical value of an integer raw value, given both exactly
+    /// (`raw`) and as the double it rounds to (`raw_f64`, converted from the
+    /// 64-bit integer: the same rounding as from `raw`, without the slower
+    /// 128-bit conversion, which only the exact integer path needs).
     #[inline]
-    fn scale_int(&self, raw: i128) -> f64 {
+    fn scale_int(&self, raw: i128, raw_f64: f64) -> f64 {
         match self.conversion {
-            Conversion::Identity => raw as f64,
+            Conversion::Identity => raw_f64,
             // |raw| < 2^64 and |factor|, |offset| < 2^63: no overflow.
             Conversion::Integer { factor, offset } => {
                 (raw * i128::from(factor) + i128::from(offset)) as f64
             }
             Conversion::Linear { factor, offset } | Conversion::Large { factor, offset } => {
-                raw as f64 * factor + offset
+                raw_f64 * factor + offset
             }
         }
     }
@@ -693,9 +700,9 @@ impl Signal {
         let raw = self.unrounded_raw(value);
         let (bits, raw_saturated) = match self.value_type {
             ValueType::Unsigned => {
-                let r = raw.round_ties_even();
+                let r = round_half_even(raw);
                 // 2^size as f64 is exact; `as u64` saturates and is exact in range.
-                let limit = libm::ldexp(1.0, i32::from(self.size));
+                let limit = power_of_two(self.size);
                 if r < 0.0 {
                     (0, true)
                 } else if r >= limit {
@@ -705,8 +712,8 @@ impl Signal {
                 }
             }
             ValueType::Signed => {
-                let r = raw.round_ties_even();
-                let half = libm::ldexp(1.0, i32::from(self.size) - 1);
+                let r = round_half_even(raw);
+                let half = power_of_two(self.size - 1);
                 let (min_i, max_i) = signed_bounds(self.size);
                 let clamped = if r < -half {
                     (min_i, true)
@@ -775,6 +782,30 @@ fn float_key(x: f64) -> Option<i64> {
 fn sign_extend(bits: u64, size: u8) -> i64 {
     let unused = 64 - u32::from(size);
     ((bits << unused) as i64) >> unused
+}
+
+/// `x.round_ties_even()`, bit for bit (the sign of a zero too), without the
+/// library call that the baseline x86-64 target makes of it: below 2^52 a
+/// double's sum with 2^52 is an integer (its unit in the last place is 1),
+/// rounded half to even by the hardware's default rounding; from 2^52 on
+/// (and for infinities and NaN) `x` is already its own rounding.
+#[inline]
+pub(crate) fn round_half_even(x: f64) -> f64 {
+    const TWO_52: f64 = 4_503_599_627_370_496.0;
+    let a = x.abs();
+    if a < TWO_52 {
+        ((a + TWO_52) - TWO_52).copysign(x)
+    } else {
+        x
+    }
+}
+
+/// 2^`exponent` exactly (`exponent` at most 64, a signal's size): the
+/// double with that biased exponent and a zero mantissa, as `ldexp(1, e)`
+/// gives it, without the library call.
+#[inline]
+fn power_of_two(exponent: u8) -> f64 {
+    f64::from_bits((1023 + u64::from(exponent)) << 52)
 }
 
 fn signed_bounds(size: u8) -> (i64, i64) {

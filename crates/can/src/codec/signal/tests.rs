@@ -317,3 +317,85 @@ fn a_huge_whole_factor_gives_the_exact_integer_python_computes() {
     f.conversion = Conversion::new(1e308, 0.5, ValueType::Unsigned);
     assert!(f.large_integer(RawValue::Unsigned(3)).is_none());
 }
+
+/// The hand-written rounding is the standard library's `round_ties_even`,
+/// bit for bit: at the halves (ties to the even neighbour), around zero
+/// (the sign of a zero kept), at and beyond 2^52 (already integral), and
+/// for infinities and NaN.
+#[test]
+fn round_half_even_is_the_standard_rounding_bit_for_bit() {
+    let two_52 = 4_503_599_627_370_496.0_f64;
+    let cases = [
+        0.0,
+        -0.0,
+        0.5,
+        -0.5,
+        1.5,
+        2.5,
+        -2.5,
+        0.499_999_999_999_999_94,
+        -0.3,
+        2.0_f64.powi(52) - 0.5,
+        two_52,
+        two_52 + 1.0,
+        -(two_52 - 1.5),
+        1e300,
+        f64::MIN_POSITIVE,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for x in cases {
+        assert_eq!(
+            super::round_half_even(x).to_bits(),
+            x.round_ties_even().to_bits(),
+            "{x:e}"
+        );
+    }
+    assert!(super::round_half_even(f64::NAN).is_nan());
+}
+
+/// 2^e from its bits is `2f64.powi(e)` (exact for these exponents) for
+/// every signal size.
+#[test]
+fn powers_of_two_from_their_bits_are_exact() {
+    for e in 0..=64u8 {
+        assert_eq!(super::power_of_two(e), 2f64.powi(i32::from(e)), "2^{e}");
+    }
+}
+
+proptest! {
+    #[test]
+    fn round_half_even_agrees_with_the_standard_library(bits in any::<u64>(), scale in 0i32..60) {
+        // Values of every magnitude up to 2^60, halves included.
+        let x = f64::from_bits(bits);
+        let y = if x.is_finite() { (x % 1.0) * 2f64.powi(scale) } else { x };
+        for v in [x, y, y.trunc() + 0.5, -(y.trunc() + 0.5)] {
+            if !v.is_nan() {
+                prop_assert_eq!(super::round_half_even(v).to_bits(), v.round_ties_even().to_bits());
+            }
+        }
+    }
+
+    /// An integer signal's physical value through the 64-bit conversion is
+    /// the one through the exact 128-bit integer (the same rounding to a
+    /// double), for any raw bits, either sign, any size.
+    #[test]
+    fn the_64_bit_raw_conversion_rounds_as_the_128_bit_one(
+        bits in any::<u64>(),
+        size in 1u8..=64,
+        factor in -1e3f64..1e3,
+        offset in -1e6f64..1e6,
+    ) {
+        for vt in [ValueType::Unsigned, ValueType::Signed] {
+            let mut s = Signal::basic("S", 0, u64::from(size), ByteOrder::LittleEndian, vt, factor, offset, None, 8).unwrap();
+            let raw = bits & s.layout.mask();
+            let exact = match vt {
+                ValueType::Signed => i128::from(sign_extend(raw, size)),
+                _ => i128::from(raw),
+            };
+            prop_assert_eq!(s.physical_from_bits(raw).to_bits(), (exact as f64 * factor + offset).to_bits());
+            s.conversion = Conversion::Identity;
+            prop_assert_eq!(s.physical_from_bits(raw).to_bits(), (exact as f64).to_bits());
+        }
+    }
+}
