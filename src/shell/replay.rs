@@ -160,42 +160,54 @@ pub fn run(loaded: &LoadedConfig, opts: &ReplayOptions) -> Result<(), ShellError
             .map_err(|e| o.write_error(&e))
         })
         .transpose()?;
-    let mut writer = output
+    let writer = output
         .as_ref()
         .zip(output_format)
         .map(|(o, format)| Writer::new(format, BufWriter::with_capacity(1 << 16, o.writer())));
     // A write error, named by the output it came from.
     let mut sink_error: Option<ShellError> = None;
     let (format, head) = (input.format, input.head);
-    let result = replay_from(gateway, input.reader, &opts.input, |event| {
-        match event {
-            Event::Frame(t_ns, frame) => {
-                if let (Some(w), Some(o)) = (writer.as_mut(), output.as_ref()) {
-                    w.write_frame(t_ns, &interface, &frame)
-                        .map_err(|e| record(&mut sink_error, o, e))?;
+    // The -o log is formatted and written in a thread of its own (its
+    // outcome: the writer back, or the first write error).
+    let (result, log) = std::thread::scope(|scope| {
+        let mut log = match writer
+            .map(|w| LogThread::spawn(scope, w, &interface))
+            .transpose()
+        {
+            Ok(log) => log,
+            Err(e) => return (Err(e), None),
+        };
+        let result = replay_from(gateway, input.reader, &opts.input, |event| {
+            match event {
+                Event::Frame(t_ns, frame) => {
+                    if let (Some(l), Some(o)) = (log.as_mut(), output.as_ref()) {
+                        l.push(t_ns, frame)
+                            .map_err(|e| record(&mut sink_error, o, e))?;
+                    }
+                }
+                Event::Estimate(e) => {
+                    if let (Some(out), Some(o)) = (json_out.as_mut(), json_output.as_ref()) {
+                        serde_json::to_writer(&mut *out, &e)
+                            .map_err(io::Error::other)
+                            .and_then(|()| out.write_all(b"\n"))
+                            .map_err(|e| record(&mut sink_error, o, e))?;
+                    }
+                    if let (Some(t), Some(o)) = (table.as_mut(), parquet_output.as_ref()) {
+                        t.push(&e).map_err(|e| record(&mut sink_error, o, e))?;
+                    }
+                    if keep_series {
+                        estimates.push(e);
+                    }
+                }
+                Event::Progress(bytes) => {
+                    if let Some(p) = &progress {
+                        p.set_position(bytes);
+                    }
                 }
             }
-            Event::Estimate(e) => {
-                if let (Some(out), Some(o)) = (json_out.as_mut(), json_output.as_ref()) {
-                    serde_json::to_writer(&mut *out, &e)
-                        .map_err(io::Error::other)
-                        .and_then(|()| out.write_all(b"\n"))
-                        .map_err(|e| record(&mut sink_error, o, e))?;
-                }
-                if let (Some(t), Some(o)) = (table.as_mut(), parquet_output.as_ref()) {
-                    t.push(&e).map_err(|e| record(&mut sink_error, o, e))?;
-                }
-                if keep_series {
-                    estimates.push(e);
-                }
-            }
-            Event::Progress(bytes) => {
-                if let Some(p) = &progress {
-                    p.set_position(bytes);
-                }
-            }
-        }
-        Ok(())
+            Ok(())
+        });
+        (result, log.map(LogThread::finish))
     });
     if let Some(p) = progress {
         p.finish_and_clear();
@@ -213,15 +225,16 @@ pub fn run(loaded: &LoadedConfig, opts: &ReplayOptions) -> Result<(), ShellError
     if let (Some(out), Some(o)) = (json_out.as_mut(), json_output.as_ref()) {
         out.flush().map_err(|e| o.write_error(&e))?;
     }
-    if let (Some(w), Some(o)) = (writer.take(), output.as_ref()) {
-        w.finish_seekable().map_err(|e| o.write_error(&e))?;
+    if let (Some(w), Some(o)) = (log, output.as_ref()) {
+        w.and_then(Writer::finish_seekable)
+            .map_err(|e| o.write_error(&e))?;
     }
     if let (Some(t), Some(o)) = (table.take(), parquet_output.as_ref()) {
         t.finish()
             .and_then(|mut w| w.flush())
             .map_err(|e| o.write_error(&e))?;
     }
-    drop((json_out, writer, table));
+    drop((json_out, table));
     if let (Some(path), Some(o)) = (&opts.plot, plot_output.as_ref()) {
         let truth = truth
             .as_ref()
@@ -246,6 +259,98 @@ pub fn run(loaded: &LoadedConfig, opts: &ReplayOptions) -> Result<(), ShellError
             .collect(),
     )?;
     report(&summary, opts, loaded, truth.as_ref(), stdout_taken)
+}
+
+/// Frames handed to the log-writing thread in one batch.
+const WRITE_BATCH: usize = 1024;
+
+type Frames = Vec<(u64, crate::frame::CanFrame)>;
+
+/// The thread that formats and writes the `-o` log: frames reach it in
+/// batches, in their order, so the log is the same bytes as written in
+/// line. Its first write error ends it; the next batch handed over then
+/// gets that error back.
+struct LogThread<'scope, W: Write + Send> {
+    batch: Frames,
+    send: Option<std::sync::mpsc::SyncSender<Frames>>,
+    recycled: std::sync::mpsc::Receiver<Frames>,
+    thread: Option<std::thread::ScopedJoinHandle<'scope, io::Result<Writer<W>>>>,
+}
+
+impl<'scope, W: Write + Send + 'scope> LogThread<'scope, W> {
+    fn spawn<'env>(
+        scope: &'scope std::thread::Scope<'scope, 'env>,
+        mut writer: Writer<W>,
+        interface: &'scope IfName,
+    ) -> Result<Self, ShellError> {
+        let (send, batches) = std::sync::mpsc::sync_channel::<Frames>(BATCHES_AHEAD);
+        let (recycle, recycled) = std::sync::mpsc::channel::<Frames>();
+        let thread = std::thread::Builder::new()
+            .name("replay-writer".into())
+            .spawn_scoped(scope, move || {
+                for mut batch in batches {
+                    for (t_ns, frame) in batch.drain(..) {
+                        writer.write_frame(t_ns, interface, &frame)?;
+                    }
+                    let _ = recycle.send(batch);
+                }
+                tracing::debug!(
+                    writer_cpu_s = thread_cpu_s().unwrap_or(f64::NAN),
+                    "replay writing thread's CPU time"
+                );
+                Ok(writer)
+            })
+            .map_err(|e| ShellError::Internal(format!("cannot start the writing thread: {e}")))?;
+        Ok(Self {
+            batch: Vec::with_capacity(WRITE_BATCH),
+            send: Some(send),
+            recycled,
+            thread: Some(thread),
+        })
+    }
+
+    /// Queue one frame; a full batch goes to the thread.
+    fn push(&mut self, t_ns: u64, frame: crate::frame::CanFrame) -> io::Result<()> {
+        self.batch.push((t_ns, frame));
+        if self.batch.len() < WRITE_BATCH {
+            return Ok(());
+        }
+        let next = self
+            .recycled
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(WRITE_BATCH));
+        let full = std::mem::replace(&mut self.batch, next);
+        match self.send.as_ref().map(|s| s.send(full)) {
+            Some(Ok(())) => Ok(()),
+            // The thread ended: its error is the answer.
+            _ => Err(self
+                .join()
+                .err()
+                .unwrap_or_else(|| io::Error::other("the log's writing thread ended early"))),
+        }
+    }
+
+    /// The last batch written, the thread ended: the writer (not yet
+    /// finished), or the first write error.
+    fn finish(mut self) -> io::Result<Writer<W>> {
+        let last = std::mem::take(&mut self.batch);
+        if let Some(s) = &self.send
+            && !last.is_empty()
+        {
+            // A send that fails finds the thread ended: join says why.
+            let _ = s.send(last);
+        }
+        self.join()
+    }
+
+    fn join(&mut self) -> io::Result<Writer<W>> {
+        self.send = None;
+        match self.thread.take().map(std::thread::ScopedJoinHandle::join) {
+            Some(Ok(outcome)) => outcome,
+            Some(Err(_)) => Err(io::Error::other("the log's writing thread panicked")),
+            None => Err(io::Error::other("the log's writing thread ended early")),
+        }
+    }
 }
 
 /// Keep the first write error, named by its output, for the message.
