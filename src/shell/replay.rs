@@ -401,6 +401,9 @@ const BATCHES_AHEAD: usize = 4;
 
 type Item = Result<crate::logs::LogRecord, ReadError>;
 
+/// A record and, for a frame, the gateway decoder's decoding of it.
+type Decodable = (Item, Option<crate::gateway::mapping::Decoded>);
+
 /// The replay loop over a log of any format (see [`replay_into`]).
 ///
 /// The log is read and parsed in a thread of its own, in batches, while this
@@ -416,10 +419,13 @@ pub fn replay_from<S: FrameSource + Send>(
     sink: impl FnMut(Event) -> io::Result<()>,
 ) -> Result<ReplaySummary, ShellError> {
     std::thread::scope(|scope| {
-        let (batches, received) = std::sync::mpsc::sync_channel::<Vec<Item>>(BATCHES_AHEAD);
+        let (batches, received) = std::sync::mpsc::sync_channel::<Vec<Decodable>>(BATCHES_AHEAD);
         // Emptied batches come back to be filled again: no allocation per
         // batch once the first few are made.
-        let (recycle, recycled) = std::sync::mpsc::channel::<Vec<Item>>();
+        let (recycle, recycled) = std::sync::mpsc::channel::<Vec<Decodable>>();
+        // The frames are decoded here too (pure work, so the same readings
+        // as the gateway's own decode): the gateway's thread is the longer.
+        let mut decoder = gateway.decoder();
         let reading = std::thread::Builder::new()
             .name("replay-reader".into())
             .spawn_scoped(scope, move || {
@@ -428,7 +434,10 @@ pub fn replay_from<S: FrameSource + Send>(
                     let mut batch = recycled
                         .try_recv()
                         .unwrap_or_else(|_| Vec::with_capacity(BATCH));
-                    batch.extend(reader.by_ref().take(BATCH));
+                    batch.extend(reader.by_ref().take(BATCH).map(|item| {
+                        let decoded = item.as_ref().ok().map(|r| decoder.decode(&r.frame));
+                        (item, decoded)
+                    }));
                     let more = batch.len() == BATCH;
                     if batch.is_empty() || batches.send(batch).is_err() || !more {
                         break;
@@ -439,8 +448,8 @@ pub fn replay_from<S: FrameSource + Send>(
             .map_err(|e| ShellError::Internal(format!("cannot start the reading thread: {e}")))?;
         let result = run_gateway(gateway, source, sink, |handle| {
             for mut batch in received {
-                for item in batch.drain(..) {
-                    handle(item)?;
+                for (item, decoded) in batch.drain(..) {
+                    handle(item, decoded)?;
                 }
                 let _ = recycle.send(batch);
             }
@@ -478,12 +487,14 @@ fn run_gateway(
     mut gateway: Gateway,
     source: &Path,
     mut sink: impl FnMut(Event) -> io::Result<()>,
-    feed: impl FnOnce(&mut dyn FnMut(Item) -> Result<(), ShellError>) -> Result<(), ShellError>,
+    feed: impl FnOnce(
+        &mut dyn FnMut(Item, Option<crate::gateway::mapping::Decoded>) -> Result<(), ShellError>,
+    ) -> Result<(), ShellError>,
 ) -> Result<ReplaySummary, ShellError> {
     let mut summary = ReplaySummary::default();
     let io_err = |e: io::Error| ShellError::Output(format!("writing output: {e}"));
     let mut bytes_approx = 0u64;
-    feed(&mut |item| {
+    feed(&mut |item, decoded| {
         match item {
             Ok(record) => {
                 summary.records += 1;
@@ -491,7 +502,7 @@ fn run_gateway(
                 let (_, latest) = summary.stamps_ns.get_or_insert((record.t_ns, record.t_ns));
                 *latest = record.t_ns.max(*latest);
                 bytes_approx += 32 + 2 * record.frame.len() as u64;
-                gateway.handle_frame(record.t_ns, &record.frame);
+                gateway.handle_frame_decoded(record.t_ns, &record.frame, decoded);
                 while let Some(out) = gateway.poll_output() {
                     match out {
                         Output::Frame(f) => sink(Event::Frame(f.t_ns, f.value)),

@@ -42,7 +42,7 @@
 pub mod mapping;
 pub mod protection;
 
-use crate::mapping::{InputMap, MappingError, OutputMap, Rejection};
+use crate::mapping::{Decoded, Decoder, InputMap, MappingError, OutputMap, Rejection};
 use inertiad_can::codec::Database;
 use inertiad_can::e2e::secoc::{FreshnessState, SecOc, VerifyError};
 use inertiad_can::e2e::{CheckStatus, CounterState, SmConfig, SmState, StateMachine};
@@ -338,8 +338,9 @@ pub struct Gateway {
     next_update_ns: Option<u64>,
     /// Updates are due up to this instant (the last frame's or timeout's).
     due_until_ns: u64,
-    /// A frame that arrived while updates before it were due.
-    parked: Option<(u64, CanFrame)>,
+    /// A frame that arrived while updates before it were due (and its
+    /// decoding, if it came decoded).
+    parked: Option<(u64, CanFrame, Option<Decoded>)>,
     period_ns: u64,
     updates: u64,
     queue: VecDeque<Output>,
@@ -505,6 +506,22 @@ impl Gateway {
     /// before the next call: a frame that finds earlier outputs undrained
     /// makes the gateway catch up in one go, holding every output meanwhile.
     pub fn handle_frame(&mut self, t_ns: u64, frame: &CanFrame) {
+        self.handle_frame_decoded(t_ns, frame, None);
+    }
+
+    /// The gateway's frame decoding, to decode frames apart from it (see
+    /// [`Gateway::handle_frame_decoded`]).
+    #[must_use]
+    pub fn decoder(&self) -> Decoder {
+        Decoder(self.inputs.clone())
+    }
+
+    /// [`Gateway::handle_frame`] of a frame that `decoded` (this gateway's
+    /// [`Decoder`]'s decoding of this very frame) has decoded already: the
+    /// same outputs, without decoding it again. A decoding from another
+    /// gateway's decoder, or of a frame with another identifier, is not
+    /// used.
+    pub fn handle_frame_decoded(&mut self, t_ns: u64, frame: &CanFrame, decoded: Option<Decoded>) {
         self.counters.frames += 1;
         if self.last_stamp_ns.is_some_and(|last| t_ns < last) {
             self.counters.stamp_backwards += 1;
@@ -524,11 +541,11 @@ impl Gateway {
             // No update due before it and no output undrained: `step` would
             // take the parked frame first, so it is processed at once,
             // without the copy into `parked` and out again.
-            self.process(t_ns, frame);
+            self.process(t_ns, frame, decoded.as_ref());
             self.pump();
             return;
         }
-        self.parked = Some((t_ns, *frame));
+        self.parked = Some((t_ns, *frame, decoded));
         self.pump();
     }
 
@@ -599,11 +616,14 @@ impl Gateway {
     /// One unit of work: the next due update, or, once none is due before
     /// it, the parked frame. False when there is nothing to do.
     fn step(&mut self) -> bool {
-        let limit = self.parked.map_or(self.due_until_ns, |(t, _)| t);
+        let limit = self
+            .parked
+            .as_ref()
+            .map_or(self.due_until_ns, |(t, _, _)| *t);
         match self.next_update_ns {
             Some(due) if due <= limit => self.update(due),
             _ => match self.parked.take() {
-                Some((t, frame)) => self.process(t, &frame),
+                Some((t, frame, decoded)) => self.process(t, &frame, decoded.as_ref()),
                 None => return false,
             },
         }
@@ -759,18 +779,19 @@ impl Gateway {
     }
 
     /// Supervise and decode one frame, and feed its sample to the estimator.
-    fn process(&mut self, t_ns: u64, frame: &CanFrame) {
+    fn process(&mut self, t_ns: u64, frame: &CanFrame, decoded: Option<&Decoded>) {
         if frame.kind == FrameKind::Error {
             self.counters.error_frames += 1;
             return;
         }
-        // One lookup of the frame's input for the checks and the decode.
-        let input = self.inputs.input_of(frame);
+        // One lookup of the frame's input for the checks and the decode
+        // (the decode is pure: done before the checks, used after them).
+        let (input, reading) = self.inputs.decoded(frame, decoded);
         // SecOC before E2E: a forged frame must not move the E2E counter.
         if !self.secoc_passes(input, frame) || !self.e2e_passes(input, t_ns, frame) {
             return;
         }
-        let reading = match self.inputs.decode_at(input, frame) {
+        let reading = match reading {
             Ok(r) => r,
             Err(rejection) => {
                 let c = &mut self.counters;

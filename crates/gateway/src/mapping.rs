@@ -271,7 +271,47 @@ pub struct InputMap {
     db: Database,
     inputs: Vec<MappedInput>,
     by_role: PerInput<Option<usize>>,
+    /// Which map this is (one number per [`InputMap::new`], kept by its
+    /// clones): a [`Decoded`] frame is used only by the map whose clone
+    /// decoded it.
+    identity: u64,
 }
+
+/// A received frame's input and reading, decoded by a clone of a gateway's
+/// [`InputMap`] ([`Decoder`]) away from the gateway: in another thread, say,
+/// while the gateway works on the frames before it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decoded {
+    identity: u64,
+    id: u32,
+    extended: bool,
+    input: Option<usize>,
+    reading: Result<SensorReading, Rejection>,
+}
+
+/// A gateway's frame decoding on its own ([`crate::Gateway::decoder`]): what
+/// a frame's identifier, length and signals say is pure, so it can run in a
+/// thread of its own; the checks that keep state (alive counters, E2E,
+/// SecOC) and the estimator stay the gateway's.
+#[derive(Debug, Clone)]
+pub struct Decoder(pub(crate) InputMap);
+
+impl Decoder {
+    /// The frame's input and reading, as the gateway would decode them.
+    pub fn decode(&mut self, frame: &CanFrame) -> Decoded {
+        let input = self.0.input_of(frame);
+        Decoded {
+            identity: self.0.identity,
+            id: frame.id,
+            extended: frame.extended,
+            input,
+            reading: self.0.decode_at(input, frame),
+        }
+    }
+}
+
+/// Numbers for [`InputMap::identity`].
+static NEXT_MAP: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Finding messages and signals by name, with errors that say who asked.
 struct Resolver<'a> {
@@ -608,6 +648,7 @@ impl InputMap {
             db,
             inputs,
             by_role,
+            identity: NEXT_MAP.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         })
     }
 
@@ -718,6 +759,29 @@ impl InputMap {
     /// The [`Rejection`] saying why the frame carries no reading.
     pub fn decode(&mut self, frame: &CanFrame) -> Result<SensorReading, Rejection> {
         self.decode_at(self.role_of(frame), frame)
+    }
+
+    /// `frame`'s input and reading from `decoded` where this map's clone
+    /// decoded that frame (the same identifier and format), else decoded
+    /// here.
+    pub(crate) fn decoded(
+        &mut self,
+        frame: &CanFrame,
+        decoded: Option<&Decoded>,
+    ) -> (Option<usize>, Result<SensorReading, Rejection>) {
+        match decoded {
+            Some(d)
+                if d.identity == self.identity
+                    && d.id == frame.id
+                    && d.extended == frame.extended =>
+            {
+                (d.input, d.reading)
+            }
+            _ => {
+                let input = self.input_of(frame);
+                (input, self.decode_at(input, frame))
+            }
+        }
     }
 
     /// [`InputMap::decode`] of a frame of the input at `input` (from
