@@ -801,3 +801,75 @@ fn the_fuel_level_travels_in_litres() {
     assert!((v.fuel_level_l.unwrap() - 42.4).abs() < 1e-9, "{v:?}");
     assert_eq!(v.roof_rack_fitted, None);
 }
+
+/// Frames decoded apart from the gateway by its decoder give the same
+/// outputs as frames it decodes itself, including frames it rejects (an
+/// unknown identifier, a short frame, a wrong CRC); a decoding made by
+/// another gateway's decoder, or of another frame, is not taken for this
+/// one's: the gateway decodes the frame itself.
+#[test]
+fn frames_decoded_by_the_gateways_decoder_give_the_same_outputs() {
+    let mut frames = reference_frames(0, 3 * S);
+    frames.insert(
+        40,
+        (
+            frames[39].0,
+            CanFrame::classic(0x7FF, false, &[1, 2]).unwrap(),
+        ),
+    );
+    frames.insert(
+        80,
+        (
+            frames[79].0,
+            CanFrame::classic(0x200, false, &[1, 2]).unwrap(),
+        ),
+    );
+    let at = frames[120].0;
+    frames.insert(120, (at, corrupted(&frames[120].1)));
+    let mut reference = gateway();
+    let expected = run(&mut reference, &frames);
+    assert!(expected.len() > 20 * (PER_UPDATE + 1), "{}", expected.len());
+
+    let run_decoded = |gw: &mut Gateway, decoded: &[inertiad_gateway::mapping::Decoded]| {
+        let mut out = Vec::new();
+        for ((t, f), d) in frames.iter().zip(decoded) {
+            gw.handle_frame_decoded(*t, f, Some(*d));
+            while let Some(o) = gw.poll_output() {
+                out.push(o);
+            }
+        }
+        out
+    };
+    let mut gw = gateway();
+    let mut decoder = gw.decoder();
+    let own: Vec<_> = frames.iter().map(|(_, f)| decoder.decode(f)).collect();
+    assert_eq!(run_decoded(&mut gw, &own), expected);
+    assert_eq!(gw.counters(), reference.counters());
+    assert_eq!(gw.counters().unknown_id, 1);
+    assert_eq!(gw.counters().wrong_length, 1);
+    assert_eq!(gw.counters().e2e_crc, 1);
+
+    // Another gateway's decoder, whose DBC gives the displacements in cm
+    // (ten times as much compression): its decodings are not used.
+    let in_cm = inertiad_testkit::input_dbc_text().replace("\"mm\"", "\"cm\"");
+    let mut other = gateway_with(
+        &Config::reference(),
+        db(&in_cm, "cm.dbc"),
+        reference_dbs().1,
+    )
+    .decoder();
+    let foreign: Vec<_> = frames.iter().map(|(_, f)| other.decode(f)).collect();
+    assert_ne!(foreign, own);
+    let mut gw = gateway();
+    assert_eq!(run_decoded(&mut gw, &foreign), expected);
+    // Nor is this decoder's decoding of another identifier's frame.
+    let shifted: Vec<_> = own
+        .iter()
+        .cycle()
+        .skip(1)
+        .take(own.len())
+        .copied()
+        .collect();
+    let mut gw = gateway();
+    assert_eq!(run_decoded(&mut gw, &shifted), expected);
+}
