@@ -671,7 +671,13 @@ impl Gateway {
     /// its data may be used (its check passed and its message's state
     /// machine is VALID). Failures are counted by kind; while the state
     /// machine is INVALID the estimate is DEGRADED (`e2e_failed`).
-    fn e2e_passes(&mut self, input: Option<usize>, t_ns: u64, frame: &CanFrame) -> bool {
+    fn e2e_passes(
+        &mut self,
+        input: Option<usize>,
+        verified: Option<inertiad_can::e2e::Verified>,
+        t_ns: u64,
+        frame: &CanFrame,
+    ) -> bool {
         let Some((role, profile, len)) = input.and_then(|i| self.inputs.protection_at(i)) else {
             return true;
         };
@@ -691,7 +697,12 @@ impl Gateway {
             return true;
         }
         let first = g.counter.last_counter().is_none();
-        let mut status = profile.check(Some(&data[..len]), &mut g.counter);
+        // Verified already where the frame came decoded (by this input's
+        // profile, over the same bytes).
+        let mut status = match verified {
+            Some(v) => profile.judge(v, &mut g.counter),
+            None => profile.check(Some(&data[..len]), &mut g.counter),
+        };
         if first && status == CheckStatus::WrongSequence {
             // The first frame of a stream can carry any counter: nothing was
             // lost that the receiver had a right to see.
@@ -786,9 +797,9 @@ impl Gateway {
         }
         // One lookup of the frame's input for the checks and the decode
         // (the decode is pure: done before the checks, used after them).
-        let (input, reading) = self.inputs.decoded(frame, decoded);
+        let (input, reading, verified) = self.inputs.decoded(frame, decoded);
         // SecOC before E2E: a forged frame must not move the E2E counter.
-        if !self.secoc_passes(input, frame) || !self.e2e_passes(input, t_ns, frame) {
+        if !self.secoc_passes(input, frame) || !self.e2e_passes(input, verified, t_ns, frame) {
             return;
         }
         let reading = match reading {

@@ -17,8 +17,8 @@
 
 use crate::protection::output_profile;
 use inertiad_can::codec::{Database, EncodeError, Message};
-use inertiad_can::e2e::Profile;
 use inertiad_can::e2e::secoc::SecOcConfig;
+use inertiad_can::e2e::{Profile, Verified};
 use inertiad_can::frame::{CanFrame, FrameKind};
 use inertiad_config::Config;
 use inertiad_config::e2e::{E2eInputConfig, HeaderPlace};
@@ -287,7 +287,18 @@ pub struct Decoded {
     extended: bool,
     input: Option<usize>,
     reading: Result<SensorReading, Rejection>,
+    /// The E2E check's stateless part, for a protected input's data frame
+    /// that holds the protected length.
+    e2e: Option<Verified>,
 }
+
+/// What [`InputMap::decoded`] gives a frame: its input, its reading, and
+/// its E2E verification where it came decoded with one.
+pub(crate) type Decoding = (
+    Option<usize>,
+    Result<SensorReading, Rejection>,
+    Option<Verified>,
+);
 
 /// A gateway's frame decoding on its own ([`crate::Gateway::decoder`]): what
 /// a frame's identifier, length and signals say is pure, so it can run in a
@@ -300,12 +311,17 @@ impl Decoder {
     /// The frame's input and reading, as the gateway would decode them.
     pub fn decode(&mut self, frame: &CanFrame) -> Decoded {
         let input = self.0.input_of(frame);
+        let e2e = input
+            .and_then(|i| self.0.protection_at(i))
+            .filter(|_| frame.kind != FrameKind::Remote)
+            .and_then(|(_, profile, len)| Some(profile.verify(frame.data().get(..len)?)));
         Decoded {
             identity: self.0.identity,
             id: frame.id,
             extended: frame.extended,
             input,
             reading: self.0.decode_at(input, frame),
+            e2e,
         }
     }
 }
@@ -764,22 +780,18 @@ impl InputMap {
     /// `frame`'s input and reading from `decoded` where this map's clone
     /// decoded that frame (the same identifier and format), else decoded
     /// here.
-    pub(crate) fn decoded(
-        &mut self,
-        frame: &CanFrame,
-        decoded: Option<&Decoded>,
-    ) -> (Option<usize>, Result<SensorReading, Rejection>) {
+    pub(crate) fn decoded(&mut self, frame: &CanFrame, decoded: Option<&Decoded>) -> Decoding {
         match decoded {
             Some(d)
                 if d.identity == self.identity
                     && d.id == frame.id
                     && d.extended == frame.extended =>
             {
-                (d.input, d.reading)
+                (d.input, d.reading, d.e2e)
             }
             _ => {
                 let input = self.input_of(frame);
-                (input, self.decode_at(input, frame))
+                (input, self.decode_at(input, frame), None)
             }
         }
     }

@@ -96,6 +96,33 @@ impl Profile {
         }
     }
 
+    /// The part of [`Profile::check`] that needs no receiver state (the
+    /// length, the CRC, the data ID, the counter's range), to be done apart
+    /// from the rest (in another thread, say): `judge(verify(p), state)` is
+    /// `check(Some(p), state)`.
+    #[must_use]
+    pub fn verify(&self, payload: &[u8]) -> Verified {
+        Verified(match self {
+            Self::P1(p) => p.verify(payload),
+            Self::P2(p) => p.verify(payload),
+            Self::P5(p) => p.verify(payload),
+        })
+    }
+
+    /// The rest of [`Profile::check`] for a payload this profile verified:
+    /// its counter against the receiver's state.
+    pub fn judge(&self, verified: Verified, state: &mut CounterState) -> CheckStatus {
+        let counter = match verified.0 {
+            Ok(counter) => counter,
+            Err(status) => return status,
+        };
+        match self {
+            Self::P1(p) => p.judge(counter, state),
+            Self::P2(p) => p.judge(counter, state),
+            Self::P5(p) => p.judge(counter, state),
+        }
+    }
+
     /// The profile's `check`.
     pub fn check(&self, payload: Option<&[u8]>, state: &mut CounterState) -> CheckStatus {
         match self {
@@ -105,6 +132,11 @@ impl Profile {
         }
     }
 }
+
+/// A payload's check without the receiver's state ([`Profile::verify`]):
+/// its counter, or the error it shows on its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Verified(Result<u8, CheckStatus>);
 
 /// What a receiver's check found in one cycle (the profile status of the
 /// AUTOSAR E2E Protocol Specification, Profiles 4 to 22).
@@ -277,6 +309,49 @@ mod tests {
                 status,
                 "counter {counter}"
             );
+        }
+    }
+
+    /// The check in two parts, the payload's own (`verify`, stateless)
+    /// and the counter's (`judge`): a good frame is Ok, the same again
+    /// Repeated, a corrupted one a wrong CRC that leaves the state alone
+    /// (the next good frame is judged from the last good one), a short one
+    /// a wrong length, a gap of one frame a wrong sequence (the default
+    /// maximum delta is 1), for every profile.
+    #[test]
+    fn verify_then_judge_gives_each_frames_status_and_keeps_the_state_on_errors() {
+        let profiles = [
+            Profile::P1(Profile1::new(0x0ABC, DataIdMode::Nibble)),
+            Profile::P2(Profile2::new([7; 16])),
+            Profile::P5(Profile5::new(0xCAFE)),
+        ];
+        for profile in profiles {
+            let frame = |counter: u8| {
+                let mut f = [0x3C; 8];
+                profile.protect(&mut f, counter).unwrap();
+                f
+            };
+            let mut corrupted = frame(2);
+            corrupted[7] ^= 0x01;
+            let cases: [(&[u8], CheckStatus); 7] = [
+                (&frame(0), CheckStatus::Ok),
+                (&frame(0), CheckStatus::Repeated),
+                (&frame(1), CheckStatus::Ok),
+                (&corrupted, CheckStatus::WrongCrc),
+                (&frame(2)[..profile.min_len() - 1], CheckStatus::WrongLength),
+                (&frame(2), CheckStatus::Ok),
+                (&frame(4), CheckStatus::WrongSequence),
+            ];
+            let mut state = CounterState::default();
+            for (k, (payload, expected)) in cases.into_iter().enumerate() {
+                let verified = profile.verify(payload);
+                assert_eq!(
+                    profile.judge(verified, &mut state),
+                    expected,
+                    "{profile:?}, frame {k}"
+                );
+            }
+            assert_eq!(state.last_counter(), Some(4));
         }
     }
 

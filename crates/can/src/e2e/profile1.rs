@@ -173,22 +173,35 @@ impl Profile1 {
         let Some(payload) = payload else {
             return CheckStatus::NoNewData;
         };
+        match self.verify(payload) {
+            Ok(counter) => self.judge(counter, state),
+            Err(status) => status,
+        }
+    }
+
+    /// What the payload says on its own: its counter, or its error.
+    pub(crate) fn verify(&self, payload: &[u8]) -> Result<u8, CheckStatus> {
         if payload.len() < self.min_len() {
-            return CheckStatus::WrongLength;
+            return Err(CheckStatus::WrongLength);
         }
         let counter = read_nibble(payload, self.counter_offset_bits);
         if payload[self.crc_offset_bits / 8] != self.crc(payload, counter) {
-            return CheckStatus::WrongCrc;
+            return Err(CheckStatus::WrongCrc);
         }
         if self.mode == DataIdMode::Nibble
             && read_nibble(payload, self.data_id_nibble_offset_bits)
                 != (self.data_id >> 8).to_le_bytes()[0] & 0x0F
         {
-            return CheckStatus::WrongCrc;
+            return Err(CheckStatus::WrongCrc);
         }
         if counter > Self::MAX_COUNTER {
-            return CheckStatus::WrongSequence;
+            return Err(CheckStatus::WrongSequence);
         }
+        Ok(counter)
+    }
+
+    /// A verified counter against the receiver's state.
+    pub(crate) fn judge(&self, counter: u8, state: &mut CounterState) -> CheckStatus {
         judge_counter(state, counter, COUNTER_RANGE, self.max_delta_counter)
     }
 }

@@ -105,13 +105,26 @@ impl Profile2 {
         let Some(payload) = payload else {
             return CheckStatus::NoNewData;
         };
+        match self.verify(payload) {
+            Ok(counter) => self.judge(counter, state),
+            Err(status) => status,
+        }
+    }
+
+    /// What the payload says on its own: its counter, or its error.
+    pub(crate) fn verify(&self, payload: &[u8]) -> Result<u8, CheckStatus> {
         if payload.len() < self.min_len() {
-            return CheckStatus::WrongLength;
+            return Err(CheckStatus::WrongLength);
         }
         let counter = payload[self.offset + 1] & 0x0F;
         if payload[self.offset] != self.crc(payload, counter) {
-            return CheckStatus::WrongCrc;
+            return Err(CheckStatus::WrongCrc);
         }
+        Ok(counter)
+    }
+
+    /// A verified counter against the receiver's state.
+    pub(crate) fn judge(&self, counter: u8, state: &mut CounterState) -> CheckStatus {
         judge_counter(state, counter, COUNTER_RANGE, self.max_delta_counter)
     }
 }

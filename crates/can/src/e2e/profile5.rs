@@ -88,19 +88,27 @@ impl Profile5 {
         let Some(payload) = payload else {
             return CheckStatus::NoNewData;
         };
+        match self.verify(payload) {
+            Ok(counter) => self.judge(counter, state),
+            Err(status) => status,
+        }
+    }
+
+    /// What the payload says on its own: its counter, or its error.
+    pub(crate) fn verify(&self, payload: &[u8]) -> Result<u8, CheckStatus> {
         if payload.len() < self.min_len() {
-            return CheckStatus::WrongLength;
+            return Err(CheckStatus::WrongLength);
         }
         let received = u16::from_le_bytes([payload[self.offset], payload[self.offset + 1]]);
         if received != self.crc(payload) {
-            return CheckStatus::WrongCrc;
+            return Err(CheckStatus::WrongCrc);
         }
-        judge_counter(
-            state,
-            payload[self.offset + 2],
-            COUNTER_RANGE,
-            self.max_delta_counter,
-        )
+        Ok(payload[self.offset + 2])
+    }
+
+    /// A verified counter against the receiver's state.
+    pub(crate) fn judge(&self, counter: u8, state: &mut CounterState) -> CheckStatus {
+        judge_counter(state, counter, COUNTER_RANGE, self.max_delta_counter)
     }
 }
 
