@@ -15,9 +15,12 @@ to /dev/null:
 
 Each run's CPU time (user + system of the finished child, from the kernel's
 accounting) and wall time are measured. replay reads the log in a thread of
-its own while the estimator runs, and says each thread's CPU time at debug
-level (INERTIAD_LOG=inertiad::shell::replay=debug): on two idle cores it
-takes about as long as the longer of the two, which is printed too. Prints the medians and the ratios per frame as Markdown
+its own (and decodes and E2E-verifies the frames there), writes the -o log
+in a third, while the gateway and the estimator run in the main thread, and
+says each thread's CPU time at debug level
+(INERTIAD_LOG=inertiad::shell::replay=debug): on two idle cores it takes
+about as long as the longest of them, or half its CPU time if that is more;
+both are printed. Prints the medians and the ratios per frame as Markdown
 (the figures in docs/performance.md come from it). On a shared machine the
 wall times carry the other processes' load; the CPU times do not.
 
@@ -66,10 +69,13 @@ def run(cmd, stdin_path=None):
     wall = time.monotonic() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    threads = re.search(r"reader_cpu_s\S*?=\S*?([0-9.]+).*gateway_cpu_s\S*?=\S*?([0-9.]+)",
-                        re.sub(r"\x1b\[[0-9;]*m", "", done.stderr))
-    longest = max(float(threads.group(1)), float(threads.group(2))) if threads else cpu
-    return cpu, wall, longest
+    text = re.sub(r"\x1b\[[0-9;]*m", "", done.stderr)
+    threads = [float(x) for x in
+               re.findall(r"(?:reader|gateway|writer)_cpu_s\S*?=\S*?([0-9.]+)", text)]
+    longest = max(threads) if threads else cpu
+    # Three threads on two cores: no faster than the longest, nor than
+    # half the CPU time.
+    return cpu, wall, longest, max(longest, cpu / 2)
 
 
 def main():
@@ -120,24 +126,28 @@ def main():
     print(f"{frames} frames ({size / 1e6:.0f} MB), {args.runs} runs each, alternating; "
           f"cantools {cantools.__version__}, Python {sys.version.split()[0]}; "
           f"load average {load:.1f} at the end, on {os.cpu_count()} cores\n")
-    print("| command | median CPU s | longest thread's CPU s | median wall s | CPU ns per frame |")
-    print("|---|---:|---:|---:|---:|")
+    print("| command | median CPU s | longest thread's CPU s | on two idle cores s "
+          "| median wall s | CPU ns per frame |")
+    print("|---|---:|---:|---:|---:|---:|")
     med = {}
     for name, runs in times.items():
-        cpu, wall, longest = (statistics.median(r[k] for r in runs) for k in range(3))
-        med[name] = (cpu, wall, longest)
-        print(f"| `{name}` | {cpu:.3f} | {longest:.3f} | {wall:.3f} | "
+        cpu, wall, longest, two = (statistics.median(r[k] for r in runs) for k in range(4))
+        med[name] = (cpu, wall, longest, two)
+        print(f"| `{name}` | {cpu:.3f} | {longest:.3f} | {two:.3f} | {wall:.3f} | "
               f"{cpu / frames * 1e9:.0f} |")
     ours, theirs = med["inertiad replay -q -o out.log"], med["cantools decode"]
     print()
     print(f"- CPU time per frame: replay 1/{theirs[0] / ours[0]:.0f} of cantools' decode")
-    print(f"- replay's longer thread (its time on two idle cores) against cantools' CPU time: "
-          f"1/{theirs[0] / ours[2]:.0f}")
+    print(f"- replay's longest thread against cantools' CPU time: 1/{theirs[0] / ours[2]:.0f}")
+    print(f"- replay's time on two idle cores (the longest thread, or half its CPU time "
+          f"if more) against cantools' CPU time: 1/{theirs[0] / ours[3]:.0f}")
     print(f"- wall time on this machine as loaded: 1/{theirs[1] / ours[1]:.0f}")
     if args.before:
         old = med["inertiad replay -q -o out.log, before"]
-        print(f"- before: CPU 1/{theirs[0] / old[0]:.0f}, longer thread 1/{theirs[0] / old[2]:.0f}; "
-              f"now/before: CPU {ours[0] / old[0]:.2f}, longer thread {ours[2] / old[2]:.2f}")
+        print(f"- before: CPU 1/{theirs[0] / old[0]:.0f}, longest thread "
+              f"1/{theirs[0] / old[2]:.0f}, two cores 1/{theirs[0] / old[3]:.0f}; "
+              f"now/before: CPU {ours[0] / old[0]:.2f}, longest thread {ours[2] / old[2]:.2f}, "
+              f"two cores {ours[3] / old[3]:.2f}")
 
 
 if __name__ == "__main__":
