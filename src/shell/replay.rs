@@ -448,9 +448,12 @@ pub fn replay_from<S: FrameSource + Send>(
             .map_err(|e| ShellError::Internal(format!("cannot start the reading thread: {e}")))?;
         let result = run_gateway(gateway, source, sink, |handle| {
             for mut batch in received {
-                for (item, decoded) in batch.drain(..) {
-                    handle(item, decoded)?;
+                // By reference: a record and its decoding are not moved
+                // again on their way to the gateway.
+                for (item, decoded) in &batch {
+                    handle(item, decoded.as_ref())?;
                 }
+                batch.clear();
                 let _ = recycle.send(batch);
             }
             Ok(())
@@ -488,7 +491,7 @@ fn run_gateway(
     source: &Path,
     mut sink: impl FnMut(Event) -> io::Result<()>,
     feed: impl FnOnce(
-        &mut dyn FnMut(Item, Option<crate::gateway::mapping::Decoded>) -> Result<(), ShellError>,
+        &mut dyn FnMut(&Item, Option<&crate::gateway::mapping::Decoded>) -> Result<(), ShellError>,
     ) -> Result<(), ShellError>,
 ) -> Result<ReplaySummary, ShellError> {
     let mut summary = ReplaySummary::default();

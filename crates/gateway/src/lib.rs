@@ -521,7 +521,7 @@ impl Gateway {
     /// same outputs, without decoding it again. A decoding from another
     /// gateway's decoder, or of a frame with another identifier, is not
     /// used.
-    pub fn handle_frame_decoded(&mut self, t_ns: u64, frame: &CanFrame, decoded: Option<Decoded>) {
+    pub fn handle_frame_decoded(&mut self, t_ns: u64, frame: &CanFrame, decoded: Option<&Decoded>) {
         self.counters.frames += 1;
         if self.last_stamp_ns.is_some_and(|last| t_ns < last) {
             self.counters.stamp_backwards += 1;
@@ -541,11 +541,11 @@ impl Gateway {
             // No update due before it and no output undrained: `step` would
             // take the parked frame first, so it is processed at once,
             // without the copy into `parked` and out again.
-            self.process(t_ns, frame, decoded.as_ref());
+            self.process(t_ns, frame, decoded);
             self.pump();
             return;
         }
-        self.parked = Some((t_ns, *frame, decoded));
+        self.parked = Some((t_ns, *frame, decoded.copied()));
         self.pump();
     }
 

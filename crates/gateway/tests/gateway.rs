@@ -833,7 +833,7 @@ fn frames_decoded_by_the_gateways_decoder_give_the_same_outputs() {
     let run_decoded = |gw: &mut Gateway, decoded: &[inertiad_gateway::mapping::Decoded]| {
         let mut out = Vec::new();
         for ((t, f), d) in frames.iter().zip(decoded) {
-            gw.handle_frame_decoded(*t, f, Some(*d));
+            gw.handle_frame_decoded(*t, f, Some(d));
             while let Some(o) = gw.poll_output() {
                 out.push(o);
             }
