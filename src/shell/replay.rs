@@ -160,42 +160,54 @@ pub fn run(loaded: &LoadedConfig, opts: &ReplayOptions) -> Result<(), ShellError
             .map_err(|e| o.write_error(&e))
         })
         .transpose()?;
-    let mut writer = output
+    let writer = output
         .as_ref()
         .zip(output_format)
         .map(|(o, format)| Writer::new(format, BufWriter::with_capacity(1 << 16, o.writer())));
     // A write error, named by the output it came from.
     let mut sink_error: Option<ShellError> = None;
     let (format, head) = (input.format, input.head);
-    let result = replay_from(gateway, input.reader, &opts.input, |event| {
-        match event {
-            Event::Frame(t_ns, frame) => {
-                if let (Some(w), Some(o)) = (writer.as_mut(), output.as_ref()) {
-                    w.write_frame(t_ns, &interface, &frame)
-                        .map_err(|e| record(&mut sink_error, o, e))?;
+    // The -o log is formatted and written in a thread of its own (its
+    // outcome: the writer back, or the first write error).
+    let (result, log) = std::thread::scope(|scope| {
+        let mut log = match writer
+            .map(|w| LogThread::spawn(scope, w, &interface))
+            .transpose()
+        {
+            Ok(log) => log,
+            Err(e) => return (Err(e), None),
+        };
+        let result = replay_from(gateway, input.reader, &opts.input, |event| {
+            match event {
+                Event::Frame(t_ns, frame) => {
+                    if let (Some(l), Some(o)) = (log.as_mut(), output.as_ref()) {
+                        l.push(t_ns, frame)
+                            .map_err(|e| record(&mut sink_error, o, e))?;
+                    }
+                }
+                Event::Estimate(e) => {
+                    if let (Some(out), Some(o)) = (json_out.as_mut(), json_output.as_ref()) {
+                        serde_json::to_writer(&mut *out, &e)
+                            .map_err(io::Error::other)
+                            .and_then(|()| out.write_all(b"\n"))
+                            .map_err(|e| record(&mut sink_error, o, e))?;
+                    }
+                    if let (Some(t), Some(o)) = (table.as_mut(), parquet_output.as_ref()) {
+                        t.push(&e).map_err(|e| record(&mut sink_error, o, e))?;
+                    }
+                    if keep_series {
+                        estimates.push(e);
+                    }
+                }
+                Event::Progress(bytes) => {
+                    if let Some(p) = &progress {
+                        p.set_position(bytes);
+                    }
                 }
             }
-            Event::Estimate(e) => {
-                if let (Some(out), Some(o)) = (json_out.as_mut(), json_output.as_ref()) {
-                    serde_json::to_writer(&mut *out, &e)
-                        .map_err(io::Error::other)
-                        .and_then(|()| out.write_all(b"\n"))
-                        .map_err(|e| record(&mut sink_error, o, e))?;
-                }
-                if let (Some(t), Some(o)) = (table.as_mut(), parquet_output.as_ref()) {
-                    t.push(&e).map_err(|e| record(&mut sink_error, o, e))?;
-                }
-                if keep_series {
-                    estimates.push(e);
-                }
-            }
-            Event::Progress(bytes) => {
-                if let Some(p) = &progress {
-                    p.set_position(bytes);
-                }
-            }
-        }
-        Ok(())
+            Ok(())
+        });
+        (result, log.map(LogThread::finish))
     });
     if let Some(p) = progress {
         p.finish_and_clear();
@@ -213,15 +225,16 @@ pub fn run(loaded: &LoadedConfig, opts: &ReplayOptions) -> Result<(), ShellError
     if let (Some(out), Some(o)) = (json_out.as_mut(), json_output.as_ref()) {
         out.flush().map_err(|e| o.write_error(&e))?;
     }
-    if let (Some(w), Some(o)) = (writer.take(), output.as_ref()) {
-        w.finish_seekable().map_err(|e| o.write_error(&e))?;
+    if let (Some(w), Some(o)) = (log, output.as_ref()) {
+        w.and_then(Writer::finish_seekable)
+            .map_err(|e| o.write_error(&e))?;
     }
     if let (Some(t), Some(o)) = (table.take(), parquet_output.as_ref()) {
         t.finish()
             .and_then(|mut w| w.flush())
             .map_err(|e| o.write_error(&e))?;
     }
-    drop((json_out, writer, table));
+    drop((json_out, table));
     if let (Some(path), Some(o)) = (&opts.plot, plot_output.as_ref()) {
         let truth = truth
             .as_ref()
@@ -246,6 +259,98 @@ pub fn run(loaded: &LoadedConfig, opts: &ReplayOptions) -> Result<(), ShellError
             .collect(),
     )?;
     report(&summary, opts, loaded, truth.as_ref(), stdout_taken)
+}
+
+/// Frames handed to the log-writing thread in one batch.
+const WRITE_BATCH: usize = 1024;
+
+type Frames = Vec<(u64, crate::frame::CanFrame)>;
+
+/// The thread that formats and writes the `-o` log: frames reach it in
+/// batches, in their order, so the log is the same bytes as written in
+/// line. Its first write error ends it; the next batch handed over then
+/// gets that error back.
+struct LogThread<'scope, W: Write + Send> {
+    batch: Frames,
+    send: Option<std::sync::mpsc::SyncSender<Frames>>,
+    recycled: std::sync::mpsc::Receiver<Frames>,
+    thread: Option<std::thread::ScopedJoinHandle<'scope, io::Result<Writer<W>>>>,
+}
+
+impl<'scope, W: Write + Send + 'scope> LogThread<'scope, W> {
+    fn spawn<'env>(
+        scope: &'scope std::thread::Scope<'scope, 'env>,
+        mut writer: Writer<W>,
+        interface: &'scope IfName,
+    ) -> Result<Self, ShellError> {
+        let (send, batches) = std::sync::mpsc::sync_channel::<Frames>(BATCHES_AHEAD);
+        let (recycle, recycled) = std::sync::mpsc::channel::<Frames>();
+        let thread = std::thread::Builder::new()
+            .name("replay-writer".into())
+            .spawn_scoped(scope, move || {
+                for mut batch in batches {
+                    for (t_ns, frame) in batch.drain(..) {
+                        writer.write_frame(t_ns, interface, &frame)?;
+                    }
+                    let _ = recycle.send(batch);
+                }
+                tracing::debug!(
+                    writer_cpu_s = thread_cpu_s().unwrap_or(f64::NAN),
+                    "replay writing thread's CPU time"
+                );
+                Ok(writer)
+            })
+            .map_err(|e| ShellError::Internal(format!("cannot start the writing thread: {e}")))?;
+        Ok(Self {
+            batch: Vec::with_capacity(WRITE_BATCH),
+            send: Some(send),
+            recycled,
+            thread: Some(thread),
+        })
+    }
+
+    /// Queue one frame; a full batch goes to the thread.
+    fn push(&mut self, t_ns: u64, frame: crate::frame::CanFrame) -> io::Result<()> {
+        self.batch.push((t_ns, frame));
+        if self.batch.len() < WRITE_BATCH {
+            return Ok(());
+        }
+        let next = self
+            .recycled
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(WRITE_BATCH));
+        let full = std::mem::replace(&mut self.batch, next);
+        match self.send.as_ref().map(|s| s.send(full)) {
+            Some(Ok(())) => Ok(()),
+            // The thread ended: its error is the answer.
+            _ => Err(self
+                .join()
+                .err()
+                .unwrap_or_else(|| io::Error::other("the log's writing thread ended early"))),
+        }
+    }
+
+    /// The last batch written, the thread ended: the writer (not yet
+    /// finished), or the first write error.
+    fn finish(mut self) -> io::Result<Writer<W>> {
+        let last = std::mem::take(&mut self.batch);
+        if let Some(s) = &self.send
+            && !last.is_empty()
+        {
+            // A send that fails finds the thread ended: join says why.
+            let _ = s.send(last);
+        }
+        self.join()
+    }
+
+    fn join(&mut self) -> io::Result<Writer<W>> {
+        self.send = None;
+        match self.thread.take().map(std::thread::ScopedJoinHandle::join) {
+            Some(Ok(outcome)) => outcome,
+            Some(Err(_)) => Err(io::Error::other("the log's writing thread panicked")),
+            None => Err(io::Error::other("the log's writing thread ended early")),
+        }
+    }
 }
 
 /// Keep the first write error, named by its output, for the message.
@@ -296,6 +401,9 @@ const BATCHES_AHEAD: usize = 4;
 
 type Item = Result<crate::logs::LogRecord, ReadError>;
 
+/// A record and, for a frame, the gateway decoder's decoding of it.
+type Decodable = (Item, Option<crate::gateway::mapping::Decoded>);
+
 /// The replay loop over a log of any format (see [`replay_into`]).
 ///
 /// The log is read and parsed in a thread of its own, in batches, while this
@@ -311,10 +419,13 @@ pub fn replay_from<S: FrameSource + Send>(
     sink: impl FnMut(Event) -> io::Result<()>,
 ) -> Result<ReplaySummary, ShellError> {
     std::thread::scope(|scope| {
-        let (batches, received) = std::sync::mpsc::sync_channel::<Vec<Item>>(BATCHES_AHEAD);
+        let (batches, received) = std::sync::mpsc::sync_channel::<Vec<Decodable>>(BATCHES_AHEAD);
         // Emptied batches come back to be filled again: no allocation per
         // batch once the first few are made.
-        let (recycle, recycled) = std::sync::mpsc::channel::<Vec<Item>>();
+        let (recycle, recycled) = std::sync::mpsc::channel::<Vec<Decodable>>();
+        // The frames are decoded here too (pure work, so the same readings
+        // as the gateway's own decode): the gateway's thread is the longer.
+        let mut decoder = gateway.decoder();
         let reading = std::thread::Builder::new()
             .name("replay-reader".into())
             .spawn_scoped(scope, move || {
@@ -323,7 +434,10 @@ pub fn replay_from<S: FrameSource + Send>(
                     let mut batch = recycled
                         .try_recv()
                         .unwrap_or_else(|_| Vec::with_capacity(BATCH));
-                    batch.extend(reader.by_ref().take(BATCH));
+                    batch.extend(reader.by_ref().take(BATCH).map(|item| {
+                        let decoded = item.as_ref().ok().map(|r| decoder.decode(&r.frame));
+                        (item, decoded)
+                    }));
                     let more = batch.len() == BATCH;
                     if batch.is_empty() || batches.send(batch).is_err() || !more {
                         break;
@@ -334,9 +448,12 @@ pub fn replay_from<S: FrameSource + Send>(
             .map_err(|e| ShellError::Internal(format!("cannot start the reading thread: {e}")))?;
         let result = run_gateway(gateway, source, sink, |handle| {
             for mut batch in received {
-                for item in batch.drain(..) {
-                    handle(item)?;
+                // By reference: a record and its decoding are not moved
+                // again on their way to the gateway.
+                for (item, decoded) in &batch {
+                    handle(item, decoded.as_ref())?;
                 }
+                batch.clear();
                 let _ = recycle.send(batch);
             }
             Ok(())
@@ -373,12 +490,14 @@ fn run_gateway(
     mut gateway: Gateway,
     source: &Path,
     mut sink: impl FnMut(Event) -> io::Result<()>,
-    feed: impl FnOnce(&mut dyn FnMut(Item) -> Result<(), ShellError>) -> Result<(), ShellError>,
+    feed: impl FnOnce(
+        &mut dyn FnMut(&Item, Option<&crate::gateway::mapping::Decoded>) -> Result<(), ShellError>,
+    ) -> Result<(), ShellError>,
 ) -> Result<ReplaySummary, ShellError> {
     let mut summary = ReplaySummary::default();
     let io_err = |e: io::Error| ShellError::Output(format!("writing output: {e}"));
     let mut bytes_approx = 0u64;
-    feed(&mut |item| {
+    feed(&mut |item, decoded| {
         match item {
             Ok(record) => {
                 summary.records += 1;
@@ -386,7 +505,7 @@ fn run_gateway(
                 let (_, latest) = summary.stamps_ns.get_or_insert((record.t_ns, record.t_ns));
                 *latest = record.t_ns.max(*latest);
                 bytes_approx += 32 + 2 * record.frame.len() as u64;
-                gateway.handle_frame(record.t_ns, &record.frame);
+                gateway.handle_frame_decoded(record.t_ns, &record.frame, decoded);
                 while let Some(out) = gateway.poll_output() {
                     match out {
                         Output::Frame(f) => sink(Event::Frame(f.t_ns, f.value)),

@@ -44,7 +44,7 @@ pub mod mapping;
 pub mod protection;
 mod sync;
 
-use crate::mapping::{InputMap, MappingError, OutputMap, Rejection};
+use crate::mapping::{Decoded, Decoder, InputMap, MappingError, OutputMap, Rejection};
 use inertiad_can::codec::Database;
 use inertiad_can::e2e::secoc::{FreshnessState, SecOc, VerifyError};
 use inertiad_can::e2e::{CheckStatus, CounterState, SmConfig, SmState, StateMachine};
@@ -394,8 +394,9 @@ pub struct Gateway {
     next_update_ns: Option<u64>,
     /// Updates are due up to this instant (the last frame's or timeout's).
     due_until_ns: u64,
-    /// A frame that arrived while updates before it were due.
-    parked: Option<(u64, CanFrame)>,
+    /// A frame that arrived while updates before it were due (and its
+    /// decoding, if it came decoded).
+    parked: Option<(u64, CanFrame, Option<Decoded>)>,
     period_ns: u64,
     updates: u64,
     queue: VecDeque<Output>,
@@ -623,6 +624,22 @@ impl Gateway {
     /// before the next call: a frame that finds earlier outputs undrained
     /// makes the gateway catch up in one go, holding every output meanwhile.
     pub fn handle_frame(&mut self, t_ns: u64, frame: &CanFrame) {
+        self.handle_frame_decoded(t_ns, frame, None);
+    }
+
+    /// The gateway's frame decoding, to decode frames apart from it (see
+    /// [`Gateway::handle_frame_decoded`]).
+    #[must_use]
+    pub fn decoder(&self) -> Decoder {
+        Decoder(self.inputs.clone())
+    }
+
+    /// [`Gateway::handle_frame`] of a frame that `decoded` (this gateway's
+    /// [`Decoder`]'s decoding of this very frame) has decoded already: the
+    /// same outputs, without decoding it again. A decoding from another
+    /// gateway's decoder, or of a frame with another identifier, is not
+    /// used.
+    pub fn handle_frame_decoded(&mut self, t_ns: u64, frame: &CanFrame, decoded: Option<&Decoded>) {
         self.counters.frames += 1;
         if self.last_stamp_ns.is_some_and(|last| t_ns < last) {
             self.counters.stamp_backwards += 1;
@@ -642,11 +659,11 @@ impl Gateway {
             // No update due before it and no output undrained: `step` would
             // take the parked frame first, so it is processed at once,
             // without the copy into `parked` and out again.
-            self.process(t_ns, frame);
+            self.process(t_ns, frame, decoded);
             self.pump();
             return;
         }
-        self.parked = Some((t_ns, *frame));
+        self.parked = Some((t_ns, *frame, decoded.copied()));
         self.pump();
     }
 
@@ -717,11 +734,14 @@ impl Gateway {
     /// One unit of work: the next due update, or, once none is due before
     /// it, the parked frame. False when there is nothing to do.
     fn step(&mut self) -> bool {
-        let limit = self.parked.map_or(self.due_until_ns, |(t, _)| t);
+        let limit = self
+            .parked
+            .as_ref()
+            .map_or(self.due_until_ns, |(t, _, _)| *t);
         match self.next_update_ns {
             Some(due) if due <= limit => self.update(due),
             _ => match self.parked.take() {
-                Some((t, frame)) => self.process(t, &frame),
+                Some((t, frame, decoded)) => self.process(t, &frame, decoded.as_ref()),
                 None => return false,
             },
         }
@@ -769,8 +789,14 @@ impl Gateway {
     /// its data may be used (its check passed and its message's state
     /// machine is VALID). Failures are counted by kind; while the state
     /// machine is INVALID the estimate is DEGRADED (`e2e_failed`).
-    fn e2e_passes(&mut self, t_ns: u64, frame: &CanFrame) -> bool {
-        let Some((role, profile, len)) = self.inputs.protection(frame) else {
+    fn e2e_passes(
+        &mut self,
+        input: Option<usize>,
+        verified: Option<inertiad_can::e2e::Verified>,
+        t_ns: u64,
+        frame: &CanFrame,
+    ) -> bool {
+        let Some((role, profile, len)) = input.and_then(|i| self.inputs.protection_at(i)) else {
             return true;
         };
         if frame.kind == FrameKind::Remote {
@@ -789,7 +815,12 @@ impl Gateway {
             return true;
         }
         let first = g.counter.last_counter().is_none();
-        let mut status = profile.check(Some(&data[..len]), &mut g.counter);
+        // Verified already where the frame came decoded (by this input's
+        // profile, over the same bytes).
+        let mut status = match verified {
+            Some(v) => profile.judge(v, &mut g.counter),
+            None => profile.check(Some(&data[..len]), &mut g.counter),
+        };
         if first && status == CheckStatus::WrongSequence {
             // The first frame of a stream can carry any counter: nothing was
             // lost that the receiver had a right to see.
@@ -825,8 +856,8 @@ impl Gateway {
     /// failure is counted by kind; while failures keep coming (more than 2
     /// in the last 8 frames, or 8 in a row before any verified, until 6
     /// verified in a row) the estimate is DEGRADED (`secoc_failed`).
-    fn secoc_passes(&mut self, frame: &CanFrame) -> bool {
-        let Some((role, _)) = self.inputs.secured(frame) else {
+    fn secoc_passes(&mut self, input: Option<usize>, frame: &CanFrame) -> bool {
+        let Some((role, _)) = input.and_then(|i| self.inputs.secured_at(i)) else {
             return true;
         };
         if frame.kind == FrameKind::Remote {
@@ -877,7 +908,7 @@ impl Gateway {
     }
 
     /// Supervise and decode one frame, and feed its sample to the estimator.
-    fn process(&mut self, t_ns: u64, frame: &CanFrame) {
+    fn process(&mut self, t_ns: u64, frame: &CanFrame, decoded: Option<&Decoded>) {
         if frame.kind == FrameKind::Error {
             self.counters.error_frames += 1;
             return;
@@ -890,11 +921,14 @@ impl Gateway {
             }
             return;
         }
+        // One lookup of the frame's input for the checks and the decode
+        // (the decode is pure: done before the checks, used after them).
+        let (input, reading, verified) = self.inputs.decoded(frame, decoded);
         // SecOC before E2E: a forged frame must not move the E2E counter.
-        if !self.secoc_passes(frame) || !self.e2e_passes(t_ns, frame) {
+        if !self.secoc_passes(input, frame) || !self.e2e_passes(input, verified, t_ns, frame) {
             return;
         }
-        let reading = match self.inputs.decode(frame) {
+        let reading = match reading {
             Ok(r) => r,
             Err(rejection) => {
                 let c = &mut self.counters;

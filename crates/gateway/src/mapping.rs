@@ -17,8 +17,8 @@
 
 use crate::protection::output_profile;
 use inertiad_can::codec::{Database, EncodeError, Message};
-use inertiad_can::e2e::Profile;
 use inertiad_can::e2e::secoc::SecOcConfig;
+use inertiad_can::e2e::{Profile, Verified};
 use inertiad_can::frame::{CanFrame, FrameKind};
 use inertiad_config::Config;
 use inertiad_config::e2e::{E2eInputConfig, HeaderPlace};
@@ -271,7 +271,63 @@ pub struct InputMap {
     db: Database,
     inputs: Vec<MappedInput>,
     by_role: PerInput<Option<usize>>,
+    /// Which map this is (one number per [`InputMap::new`], kept by its
+    /// clones): a [`Decoded`] frame is used only by the map whose clone
+    /// decoded it.
+    identity: u64,
 }
+
+/// A received frame's input and reading, decoded by a clone of a gateway's
+/// [`InputMap`] ([`Decoder`]) away from the gateway: in another thread, say,
+/// while the gateway works on the frames before it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decoded {
+    identity: u64,
+    id: u32,
+    extended: bool,
+    input: Option<usize>,
+    reading: Result<SensorReading, Rejection>,
+    /// The E2E check's stateless part, for a protected input's data frame
+    /// that holds the protected length.
+    e2e: Option<Verified>,
+}
+
+/// What [`InputMap::decoded`] gives a frame: its input, its reading, and
+/// its E2E verification where it came decoded with one.
+pub(crate) type Decoding = (
+    Option<usize>,
+    Result<SensorReading, Rejection>,
+    Option<Verified>,
+);
+
+/// A gateway's frame decoding on its own ([`crate::Gateway::decoder`]): what
+/// a frame's identifier, length and signals say is pure, so it can run in a
+/// thread of its own; the checks that keep state (alive counters, E2E,
+/// SecOC) and the estimator stay the gateway's.
+#[derive(Debug, Clone)]
+pub struct Decoder(pub(crate) InputMap);
+
+impl Decoder {
+    /// The frame's input and reading, as the gateway would decode them.
+    pub fn decode(&mut self, frame: &CanFrame) -> Decoded {
+        let input = self.0.input_of(frame);
+        let e2e = input
+            .and_then(|i| self.0.protection_at(i))
+            .filter(|_| frame.kind != FrameKind::Remote)
+            .and_then(|(_, profile, len)| Some(profile.verify(frame.data().get(..len)?)));
+        Decoded {
+            identity: self.0.identity,
+            id: frame.id,
+            extended: frame.extended,
+            input,
+            reading: self.0.decode_at(input, frame),
+            e2e,
+        }
+    }
+}
+
+/// Numbers for [`InputMap::identity`].
+static NEXT_MAP: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Finding messages and signals by name, with errors that say who asked.
 struct Resolver<'a> {
@@ -608,6 +664,7 @@ impl InputMap {
             db,
             inputs,
             by_role,
+            identity: NEXT_MAP.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         })
     }
 
@@ -654,7 +711,13 @@ impl InputMap {
     /// is secured with SecOC), where the input has one.
     #[must_use]
     pub fn protection(&self, frame: &CanFrame) -> Option<(InputRole, Profile, usize)> {
-        let input = &self.inputs[self.role_of(frame)?];
+        self.protection_at(self.role_of(frame)?)
+    }
+
+    /// [`InputMap::protection`] of the input at `i` (from
+    /// [`InputMap::input_of`]).
+    pub(crate) fn protection_at(&self, i: usize) -> Option<(InputRole, Profile, usize)> {
+        let input = &self.inputs[i];
         let profile = input.e2e?;
         Some((input.role, profile, self.protected_len(input)))
     }
@@ -669,7 +732,12 @@ impl InputMap {
     /// The SecOC layout of the input `frame` belongs to, where it has one.
     #[must_use]
     pub fn secured(&self, frame: &CanFrame) -> Option<(InputRole, SecOcConfig)> {
-        let input = &self.inputs[self.role_of(frame)?];
+        self.secured_at(self.role_of(frame)?)
+    }
+
+    /// [`InputMap::secured`] of the input at `i` (from [`InputMap::input_of`]).
+    pub(crate) fn secured_at(&self, i: usize) -> Option<(InputRole, SecOcConfig)> {
+        let input = &self.inputs[i];
         Some((input.role, input.secoc?))
     }
 
@@ -685,6 +753,13 @@ impl InputMap {
         self.inputs[self.by_role[role]?].e2e
     }
 
+    /// The input `frame` belongs to, as an index for the `*_at` methods:
+    /// the gateway looks a frame up once for its SecOC and E2E checks and
+    /// its decode.
+    pub(crate) fn input_of(&self, frame: &CanFrame) -> Option<usize> {
+        self.role_of(frame)
+    }
+
     fn role_of(&self, frame: &CanFrame) -> Option<usize> {
         // The DBC's own lookup matches identifier and format exactly, and
         // no two inputs read one message: the same input.
@@ -698,13 +773,45 @@ impl InputMap {
     ///
     /// # Errors
     /// The [`Rejection`] saying why the frame carries no reading.
+    pub fn decode(&mut self, frame: &CanFrame) -> Result<SensorReading, Rejection> {
+        self.decode_at(self.role_of(frame), frame)
+    }
+
+    /// `frame`'s input and reading from `decoded` where this map's clone
+    /// decoded that frame (the same identifier and format), else decoded
+    /// here.
+    pub(crate) fn decoded(&mut self, frame: &CanFrame, decoded: Option<&Decoded>) -> Decoding {
+        match decoded {
+            Some(d)
+                if d.identity == self.identity
+                    && d.id == frame.id
+                    && d.extended == frame.extended =>
+            {
+                (d.input, d.reading, d.e2e)
+            }
+            _ => {
+                let input = self.input_of(frame);
+                (input, self.decode_at(input, frame), None)
+            }
+        }
+    }
+
+    /// [`InputMap::decode`] of a frame of the input at `input` (from
+    /// [`InputMap::input_of`]; `None`: no input's).
+    ///
+    /// # Errors
+    /// As [`InputMap::decode`].
     #[expect(
         clippy::cast_possible_truncation,
         clippy::cast_sign_loss,
         reason = "an alive counter is an unsigned integer signal (checked when the map is built), so it decodes to a whole number in range"
     )]
-    pub fn decode(&mut self, frame: &CanFrame) -> Result<SensorReading, Rejection> {
-        let Some(i) = self.role_of(frame) else {
+    pub(crate) fn decode_at(
+        &mut self,
+        input: Option<usize>,
+        frame: &CanFrame,
+    ) -> Result<SensorReading, Rejection> {
+        let Some(i) = input else {
             return Err(Rejection::UnknownId);
         };
         let input = &mut self.inputs[i];
