@@ -4,9 +4,9 @@
 //! any moment of inertia more than 3 of its own published sigmas from the
 //! truth in force at its time (crates/estimator/src/height.rs). It holds on
 //! the boarding drives, where the ledger saw every change, and on the loads
-//! that change with every door shut (tests/scenarios/height); the two tests
-//! over the drives that start loaded are ignored, with the misses they
-//! find, until the seat model's sigmas carry the allocation's ambiguity.
+//! that change with every door shut (tests/scenarios/height), and on the
+//! drives that start loaded, whose sigmas carry the allocation's ambiguity
+//! (the patterns near the best).
 //! With a roof rack configured and the roll gain calibrated, the roof box
 //! and the bicycles meet the roof-load targets; the whole range of them
 //! (30–80 kg at 1.6–2.1 m) does not yet (ignored, with its misses).
@@ -58,22 +58,15 @@ fn check(config: &Config, dir: &str, input: &Database, output: &Database) {
     assert!(misses.is_empty(), "{misses:#?}");
 }
 
-/// Known not to hold yet (run with `--ignored`): on drives that start
-/// loaded, with no boarding seen, the seat model's sigmas leave out the
-/// allocation's ambiguity: configuration F's Ixx is 4.3 sigma off at 166 s
-/// (−12.0 kg·m², sigma 2.8), hard braking's Izz 3.5 sigma (+113, sigma 32).
-/// Why: the moments' sigmas are the allocation's posterior covariance
-/// within the one pattern it chose, carried through the composition
-/// (crates/estimator/src/vehicle_model.rs, `solve`), and that covariance
-/// leaves out the other patterns (`Allocation::covariance`: "does not
-/// include pattern uncertainty"). Izz depends only on where the mass lies
-/// in the plane, which the weighing's first moments do not pin down: a
-/// child on the rear seat or luggage in the boot, a person in the second
-/// row or the third, weigh alike and differ by tens to hundreds of kg·m².
-/// The remedy is the mixture's variance over the patterns the search finds
-/// near the best (the exact search keeping its runner-up leaves).
+/// The drives that start loaded, with no boarding seen: the allocation
+/// cannot tell some patterns apart (a child on the rear seat or a bag in
+/// the boot weigh alike and differ by tens of kg·m² in Izz), so the
+/// published sigmas are the mixture's over the patterns near the best
+/// (crates/estimator/src/vehicle_model.rs, `ambiguity`). Before it,
+/// configuration F's Ixx was 4.3 of the best pattern's own sigmas off at
+/// 166 s (−12.0 kg·m², sigma 2.8) and hard braking's Izz 3.5 (+113, sigma
+/// 32).
 #[test]
-#[ignore = "the seat model's own sigmas miss the allocation's ambiguity on drives that start loaded (F: Ixx 4.3 sigma)"]
 fn the_reference_vehicles_valid_heights_lie_within_three_sigma() {
     let (input, output) = reference_dbs();
     check(&Config::reference(), "tests/scenarios", &input, &output);
@@ -157,14 +150,14 @@ fn the_boarding_drives_valid_heights_lie_within_three_sigma() {
     );
 }
 
-/// Known not to hold yet (run with `--ignored`): the family's Izz is 22
-/// sigma off at 114 s (−139 kg·m², sigma 6.2), hard braking's Izz 12.1
-/// (+180, sigma 15), the load change's Iyy 7.4 (−132, sigma 18), the
-/// driver's Izz 3.8 (+17, sigma 4.5). The same cause as the reference
-/// vehicle's: the pattern the allocation chose among the MPV's seven seats
-/// and its boot is taken as certain.
+/// The MPV's seven seats and its boot: the same mixture over the patterns
+/// near the best (before it the family's Izz was 22 of the best pattern's
+/// sigmas off at 114 s, −139 kg·m² on a sigma of 6.2), and the height's
+/// own steadiness (crates/estimator/src/height.rs, `HeightSteadiness`): at
+/// the onset of each 9 m/s² stop the allocation reads the second-row
+/// passenger on the third row for a few updates while the mass stands
+/// (Izz +190 kg·m², 6.6 sigma), and those updates are not VALID.
 #[test]
-#[ignore = "the seat model's own sigmas miss the allocation's ambiguity on the MPV (family: Iyy 22 sigma)"]
 fn the_mpvs_valid_heights_lie_within_three_sigma() {
     let file = |p: &str| repo(p).display().to_string();
     let text = |p: &str| std::fs::read_to_string(repo(p)).unwrap();

@@ -32,6 +32,7 @@
 //! not.
 
 use crate::estimate::{EstimateState, StateReason};
+use std::collections::VecDeque;
 
 /// Where an unexplained mass may sit, heights above the ground, m.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,6 +143,76 @@ pub fn height_verdict(
     }
 }
 
+/// How far the published COG z and moments may wander over the hold
+/// window, in their own sigmas, for the height to be steady
+/// ([`HeightSteadiness`]): the 3 sigmas the published values are held to.
+pub const STEADY_RANGE_SIGMAS: f64 = 3.0;
+
+/// The height's own steadiness, beside the mass's (the state's
+/// `steady_band_kg`): the mass can stand still while the allocation moves
+/// its payload from one pattern to another (a passenger read on the third
+/// row for the second at the onset of hard braking, whose moments differ
+/// by 150 kg·m²). Over the VALID estimates of the last hold window (since
+/// the mass last became VALID), each of COG z, Ixx, Iyy and Izz must lie
+/// within a range of [`STEADY_RANGE_SIGMAS`] of its current sigma:
+/// max − min ≤ 3σ. Where one does not, the height is moving: CONVERGING
+/// ([`StateReason::Moving`]) until the window holds it again.
+#[derive(Debug, Clone, Default)]
+pub struct HeightSteadiness {
+    hold_s: f64,
+    /// (time, [z, Ixx, Iyy, Izz]) of the window's VALID estimates, oldest
+    /// first.
+    recent: VecDeque<(f64, [f64; 4])>,
+}
+
+impl HeightSteadiness {
+    /// An empty window of `hold_s` seconds.
+    #[must_use]
+    pub fn new(hold_s: f64) -> Self {
+        Self {
+            hold_s,
+            recent: VecDeque::new(),
+        }
+    }
+
+    /// Takes in the estimate of `now_s` (its mass's state, the height's
+    /// outputs and their sigmas) and says whether the height is steady.
+    /// A mass that is not VALID empties the window.
+    pub fn steady(
+        &mut self,
+        now_s: f64,
+        mass_state: EstimateState,
+        outputs: [f64; 4],
+        sigmas: [f64; 4],
+    ) -> bool {
+        if mass_state != EstimateState::Valid {
+            self.recent.clear();
+            return true;
+        }
+        while self
+            .recent
+            .front()
+            .is_some_and(|&(t, _)| now_s - t > self.hold_s)
+        {
+            self.recent.pop_front();
+        }
+        if self.recent.back().is_some_and(|&(t, _)| t >= now_s) {
+            self.recent.pop_back();
+        }
+        self.recent.push_back((now_s, outputs));
+        (0..4).all(|k| {
+            let (lo, hi) = self
+                .recent
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, y)| {
+                    (lo.min(y[k]), hi.max(y[k]))
+                });
+            // min and max skip a NaN: it is not steady.
+            outputs[k].is_finite() && hi - lo <= STEADY_RANGE_SIGMAS * sigmas[k]
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -224,5 +295,26 @@ mod tests {
         let v = height_verdict(&degraded, SPAN, Some(fine));
         assert_eq!(v.state, EstimateState::Degraded);
         assert_eq!(v.reason, Some(StateReason::SuspensionStale));
+    }
+
+    /// Hand: Izz 40, 42, 41 with sigma 47 is steady (range 2 ≤ 141); a
+    /// jump to 190 with sigma 30 is not (range 150 > 90), nor are the next
+    /// estimates while 40 stays in the 2 s window; at 2.1 s past the jump,
+    /// the values before it have left the window and it is steady again.
+    /// A mass that is not VALID empties the window.
+    #[test]
+    fn a_jump_of_the_moments_beyond_three_sigma_is_not_steady_for_the_hold_window() {
+        let mut w = HeightSteadiness::new(2.0);
+        let s = |izz: f64| [0.002, 3.0, 30.0, izz];
+        let y = |izz: f64| [0.7, 956.0, 4727.0, izz];
+        assert!(w.steady(10.0, EstimateState::Valid, y(4845.0), s(47.0)));
+        assert!(w.steady(10.1, EstimateState::Valid, y(4847.0), s(47.0)));
+        assert!(w.steady(10.2, EstimateState::Valid, y(4846.0), s(47.0)));
+        assert!(!w.steady(10.3, EstimateState::Valid, y(4995.0), s(30.0)));
+        assert!(!w.steady(12.2, EstimateState::Valid, y(4994.0), s(30.0)));
+        assert!(w.steady(12.4, EstimateState::Valid, y(4994.0), s(30.0)));
+        assert!(w.steady(12.5, EstimateState::Converging, y(4800.0), s(30.0)));
+        assert!(w.steady(12.6, EstimateState::Valid, y(4995.0), s(30.0)));
+        assert!(!w.steady(12.7, EstimateState::Valid, y(f64::NAN), s(30.0)));
     }
 }

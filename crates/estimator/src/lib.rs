@@ -156,6 +156,8 @@ pub struct Estimator {
     /// change (`load_changes` when it started).
     roll_observer: RollObserver,
     roll_observer_load_changes: u64,
+    /// The published height's steadiness over the hold window.
+    height_steadiness: height::HeightSteadiness,
 }
 
 impl Estimator {
@@ -216,6 +218,7 @@ impl Estimator {
             ledger_steps: 0,
             roll_observer: RollObserver::new(RollObserverSettings::from_params(config)),
             roll_observer_load_changes: 0,
+            height_steadiness: height::HeightSteadiness::new(config.estimator.state.hold_time_s),
             model,
         })
     }
@@ -816,7 +819,7 @@ impl Estimator {
 
     /// The estimate of this update: the state from the convergence and
     /// what the update found; a restored estimate while the filters settle.
-    fn publish(&self, now_s: f64, outcome: Outcome) -> Estimate {
+    fn publish(&mut self, now_s: f64, outcome: Outcome) -> Estimate {
         let (state, reason) = self.convergence.state(&Observations {
             now_s,
             outcome,
@@ -861,6 +864,26 @@ impl Estimator {
         [e.sigma.cog_z, e.sigma.inertia_xx, e.sigma.inertia_yy] = verdict.sigma;
         if let (Some(s), Some(o)) = (fused, observed) {
             self.fuse_roll_height(&mut e, s, o);
+        }
+        let steady = self.height_steadiness.steady(
+            now_s,
+            e.state,
+            [
+                e.cog_z_m,
+                e.inertia_xx_kgm2,
+                e.inertia_yy_kgm2,
+                e.inertia_zz_kgm2,
+            ],
+            [
+                e.sigma.cog_z,
+                e.sigma.inertia_xx,
+                e.sigma.inertia_yy,
+                e.sigma.inertia_zz,
+            ],
+        );
+        if !steady && e.height_state == EstimateState::Valid {
+            e.height_state = EstimateState::Converging;
+            e.height_reason = Some(StateReason::Moving);
         }
         e
     }
@@ -909,7 +932,22 @@ pub fn estimate_of(model: &VehicleModel, s: &Solution) -> Estimate {
         inertia_yy_kgm2: i[(1, 1)],
         inertia_zz_kgm2: i[(2, 2)],
         seats: s.seats.clone(),
-        sigma: s.sigma.clone(),
+        sigma: published_sigma(s),
+    }
+}
+
+/// The solution's sigmas with the allocation's ambiguity added in
+/// quadrature to the height's and the moments' (the mixture over the
+/// patterns near the best, [`vehicle_model::Ambiguity`]).
+fn published_sigma(s: &Solution) -> Sigma {
+    let v = &s.ambiguity.variance;
+    let widen = |sigma: f64, k: usize| (sigma * sigma + v[k]).sqrt();
+    Sigma {
+        cog_z: widen(s.sigma.cog_z, 0),
+        inertia_xx: widen(s.sigma.inertia_xx, 1),
+        inertia_yy: widen(s.sigma.inertia_yy, 2),
+        inertia_zz: widen(s.sigma.inertia_zz, 3),
+        ..s.sigma.clone()
     }
 }
 

@@ -7,8 +7,8 @@
 //! filtering, timing or the estimate state ([`super::Estimator`]).
 
 use super::allocation::{
-    AllocationPoint, Allocator, BeltReliability, MAX_POINTS, PayloadMeasurement, PointEvidence,
-    PointKind, PriorComponent,
+    Allocation, AllocationPoint, Allocator, Alternatives, BeltReliability, MAX_POINTS,
+    PayloadMeasurement, PointEvidence, PointKind, PriorComponent,
 };
 use super::corner_force::SuspensionModel;
 use super::corners::Corners;
@@ -48,6 +48,27 @@ pub struct Weighing {
     pub covariance: Matrix3<f64>,
 }
 
+/// The propagated outputs: z, Ixx, Iyy, Izz.
+type Outputs = SMatrix<f64, 4, 1>;
+
+/// How far below the best pattern's J the allocation keeps the patterns it
+/// cannot tell from it, nats: exp(−4.5) = 1.1 % of the best's posterior
+/// weight (χ² = 9, three sigmas).
+pub const AMBIGUITY_MARGIN_NATS: f64 = 4.5;
+
+/// What the patterns near the best add to the published (z, Ixx, Iyy,
+/// Izz) ([`VehicleModel::solve`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Ambiguity {
+    /// Variance added to the best pattern's own (m², (kg·m²)²).
+    pub variance: SMatrix<f64, 4, 1>,
+    /// The between-pattern part of the mixture's variance alone,
+    /// Σ_k w_k·(y_k − y_best)².
+    pub between: SMatrix<f64, 4, 1>,
+    /// Patterns beside the best.
+    pub patterns: usize,
+}
+
 /// The loaded vehicle as the model sees it after one pass.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {
@@ -57,8 +78,11 @@ pub struct Solution {
     pub loaded: MassProperties,
     /// Masses at the allocation points.
     pub seats: SeatMasses,
-    /// 1-sigma of every output.
+    /// 1-sigma of every output within the best allocation pattern.
     pub sigma: Sigma,
+    /// What the patterns near the best add to the height's and the
+    /// moments' variance.
+    pub ambiguity: Ambiguity,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -555,21 +579,49 @@ impl VehicleModel {
 
     /// One pass from a weighing to the loaded vehicle and its uncertainty.
     pub fn solve(&self, weighing: &Weighing, rng: &mut ChaCha8Rng) -> Solution {
-        /// The propagated outputs: z, Ixx, Iyy, Izz.
-        const OUT: usize = 4;
         let payload = self.payload(weighing);
-        let allocation = self.allocator.allocate(&payload, rng);
+        let (allocation, alternatives) =
+            self.allocator
+                .allocate_near_best(&payload, rng, AMBIGUITY_MARGIN_NATS);
+        let n = self.points.len();
+        let masses = &allocation.masses_kg[..n];
+        let (loaded, y0, var) = self.propagate(&allocation);
+        let ambiguity = self.ambiguity(&allocation, &alternatives, &y0, &var);
+        let cov = weighing.covariance;
+        let sigma_seats = SeatMasses::from_values(self.names.clone(), &allocation.sigma_kg[..n]);
+        let sigma = Sigma {
+            vehicle_mass: cov[(0, 0)].sqrt(),
+            payload_mass: cov[(0, 0)].sqrt(),
+            cog_x: cov[(1, 1)].sqrt(),
+            cog_y: cov[(2, 2)].sqrt(),
+            cog_z: var[0].sqrt(),
+            inertia_xx: var[1].sqrt(),
+            inertia_yy: var[2].sqrt(),
+            inertia_zz: var[3].sqrt(),
+            seats: sigma_seats,
+        };
+        Solution {
+            weighing: *weighing,
+            loaded,
+            seats: SeatMasses::from_values(self.names.clone(), masses),
+            sigma,
+            ambiguity,
+        }
+    }
+
+    /// The loaded vehicle of `allocation`, its (z, Ixx, Iyy, Izz) and their
+    /// variance within its pattern: first-order propagation of the
+    /// allocation's posterior covariance through the composition (J Σ Jᵀ),
+    /// plus the occupant model's own errors, independent per occupant, and
+    /// a roof load's height and shape.
+    fn propagate(&self, allocation: &Allocation) -> (MassProperties, Outputs, Outputs) {
         let n = self.points.len();
         let masses = &allocation.masses_kg[..n];
         let bodies = self.bodies(masses);
         let summed = ..=1 + self.fuel_slot();
         let loaded = MassProperties::combine(&bodies[summed]);
-
-        // z and the moments: first-order propagation of the allocation's
-        // posterior covariance through the composition (J Σ Jᵀ), plus the
-        // occupant model's own errors, independent per occupant.
         let outputs = |p: &MassProperties| {
-            SMatrix::<f64, OUT, 1>::new(
+            Outputs::new(
                 p.cog_m.z,
                 p.inertia_kgm2[(0, 0)],
                 p.inertia_kgm2[(1, 1)],
@@ -577,7 +629,7 @@ impl VehicleModel {
             )
         };
         let y0 = outputs(&loaded);
-        let mut jac = [SMatrix::<f64, OUT, 1>::zeros(); MAX_POINTS];
+        let mut jac = [Outputs::zeros(); MAX_POINTS];
         for (i, col) in jac.iter_mut().enumerate().take(n) {
             let step = allocation.sigma_kg[i].max(0.5);
             let mut up = [0.0; MAX_POINTS];
@@ -589,7 +641,7 @@ impl VehicleModel {
             moved[1 + i] = self.point_body(&up[..n], i);
             *col = (outputs(&MassProperties::combine(&moved[summed])) - y0) / step;
         }
-        let mut var = SMatrix::<f64, OUT, 1>::zeros();
+        let mut var = Outputs::zeros();
         for i in 0..n {
             for k in 0..n {
                 let c = allocation.covariance[i][k];
@@ -631,24 +683,48 @@ impl VehicleModel {
                 var[3] += own(2) * own(2);
             }
         }
-        let cov = weighing.covariance;
-        let sigma_seats = SeatMasses::from_values(self.names.clone(), &allocation.sigma_kg[..n]);
-        let sigma = Sigma {
-            vehicle_mass: cov[(0, 0)].sqrt(),
-            payload_mass: cov[(0, 0)].sqrt(),
-            cog_x: cov[(1, 1)].sqrt(),
-            cog_y: cov[(2, 2)].sqrt(),
-            cog_z: var[0].sqrt(),
-            inertia_xx: var[1].sqrt(),
-            inertia_yy: var[2].sqrt(),
-            inertia_zz: var[3].sqrt(),
-            seats: sigma_seats,
-        };
-        Solution {
-            weighing: *weighing,
-            loaded,
-            seats: SeatMasses::from_values(self.names.clone(), masses),
-            sigma,
+        (loaded, y0, var)
+    }
+
+    /// The published (z, Ixx, Iyy, Izz) are the best pattern's; what the
+    /// patterns the measurement cannot tell from it add (docs/design.md,
+    /// "The allocation's ambiguity"). Pattern k's posterior weight is
+    /// w_k = exp(J_k − J_best)/Σ_j exp(J_j − J_best) (the best among them,
+    /// J the allocation's log posterior, `log_score`); about the published
+    /// y_best the mixture's variance is
+    /// Σ_k w_k·(V_k + (y_k − y_best)²) (the law of total variance, about
+    /// the published value rather than the mixture's mean), and the
+    /// ambiguity is what it adds to the best's own V_best:
+    /// max(0, Σ_k w_k·(V_k + (y_k − y_best)²) − V_best), variance.
+    fn ambiguity(
+        &self,
+        best: &Allocation,
+        alternatives: &Alternatives,
+        y_best: &Outputs,
+        var_best: &Outputs,
+    ) -> Ambiguity {
+        if alternatives.is_empty() {
+            return Ambiguity::default();
+        }
+        let mut total_w = 1.0;
+        let mut within = *var_best;
+        let mut between = Outputs::zeros();
+        for a in alternatives.iter() {
+            let w = libm::exp(a.log_score - best.log_score);
+            if !(w.is_finite() && w > 0.0) {
+                continue;
+            }
+            let (_, y, v) = self.propagate(a);
+            let d = y - y_best;
+            total_w += w;
+            within += v * w;
+            between += d.component_mul(&d) * w;
+        }
+        let mixture = (within + between) / total_w;
+        Ambiguity {
+            variance: (mixture - var_best).map(|v| v.max(0.0)),
+            between: between / total_w,
+            patterns: alternatives.len(),
         }
     }
 

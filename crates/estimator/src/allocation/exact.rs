@@ -101,15 +101,34 @@ impl ExactAllocator {
     /// The most probable allocation of `measurement` (the global maximum of J).
     #[must_use]
     pub fn allocate(&self, measurement: &PayloadMeasurement) -> Allocation {
-        self.allocate_with_stats(measurement).0
+        self.allocate_with_stats(measurement, 0.0).0
+    }
+
+    /// The most probable allocation and, beside it, the next most probable
+    /// patterns whose J is within `margin_nats` of it (at most
+    /// [`MAX_ALTERNATIVES`], best first): the patterns the measurement
+    /// cannot tell from the best (a child on the rear seat or a bag in the
+    /// boot). The search prunes against the best score less the margin, so
+    /// it finds every such pattern; the best is the same as
+    /// [`Self::allocate`]'s, bit for bit.
+    #[must_use]
+    pub fn allocate_near_best(
+        &self,
+        measurement: &PayloadMeasurement,
+        margin_nats: f64,
+    ) -> (Allocation, Alternatives) {
+        let (best, _, near) = self.allocate_with_stats(measurement, margin_nats.max(0.0));
+        (best, near)
     }
 
     pub(crate) fn allocate_with_stats(
         &self,
         measurement: &PayloadMeasurement,
-    ) -> (Allocation, SearchStats) {
+        margin_nats: f64,
+    ) -> (Allocation, SearchStats, Alternatives) {
+        let none = Alternatives::default();
         let Some(post) = Posterior::new(&self.model, measurement) else {
-            return (fallback(&self.model), SearchStats::default());
+            return (fallback(&self.model), SearchStats::default(), none);
         };
         let mut search = Search {
             post: &post,
@@ -118,16 +137,61 @@ impl ExactAllocator {
             best_score: f64::NEG_INFINITY,
             best: None,
             stats: SearchStats::default(),
+            margin: margin_nats,
+            near: [None; MAX_ALTERNATIVES + 1],
         };
         let Some(ldl) = post.r.ldl() else {
-            return (fallback(&self.model), SearchStats::default());
+            return (fallback(&self.model), SearchStats::default(), none);
         };
         search.expand(0, 0.0, &post.r, &ldl, ldl.ln_det(), &[0.0; 3]);
         let stats = search.stats;
-        match search.best {
-            Some((pattern, masses)) => (post.finish(&pattern, &masses), stats),
-            None => (fallback(&self.model), stats),
+        let Some((pattern, masses)) = search.best else {
+            return (fallback(&self.model), stats, none);
+        };
+        let mut near = none;
+        for (score, p, m) in search.near.iter().flatten() {
+            if *p != pattern && *score >= search.best_score - margin_nats {
+                near.push(post.finish(p, m));
+            }
         }
+        (post.finish(&pattern, &masses), stats, near)
+    }
+}
+
+/// Most patterns [`ExactAllocator::allocate_near_best`] keeps beside the
+/// best.
+pub const MAX_ALTERNATIVES: usize = 8;
+
+/// The patterns near the best, best first.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Alternatives {
+    items: [Option<Allocation>; MAX_ALTERNATIVES],
+    len: usize,
+}
+
+impl Alternatives {
+    fn push(&mut self, a: Allocation) {
+        if self.len < MAX_ALTERNATIVES {
+            self.items[self.len] = Some(a);
+            self.len += 1;
+        }
+    }
+
+    /// The alternatives, best first.
+    pub fn iter(&self) -> impl Iterator<Item = &Allocation> {
+        self.items[..self.len].iter().flatten()
+    }
+
+    /// How many there are.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there are none.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
     }
 }
 
@@ -139,7 +203,16 @@ struct Search<'a> {
     best_score: f64,
     best: Option<([u8; MAX_POINTS], [f64; MAX_POINTS])>,
     stats: SearchStats,
+    /// How far below the best a pattern is still kept, nats (0: only the
+    /// best is searched for).
+    margin: f64,
+    /// The best patterns found so far with their J, best first (the best
+    /// among them).
+    near: [Option<Scored>; MAX_ALTERNATIVES + 1],
 }
+
+/// A complete pattern's J, the pattern and its MAP masses.
+type Scored = (f64, [u8; MAX_POINTS], [f64; MAX_POINTS]);
 
 /// A node's point set to one of its components, with the child's bound.
 #[derive(Debug, Clone, Copy)]
@@ -219,7 +292,7 @@ impl Search<'_> {
             };
             // The parent's ln det is a lower bound of the child's: prune
             // before factoring and taking the logarithm.
-            if base - 0.5 * (ln_det + quad) <= self.best_score {
+            if base - 0.5 * (ln_det + quad) <= self.cutoff() {
                 self.stats.pruned += 1;
                 continue;
             }
@@ -248,7 +321,7 @@ impl Search<'_> {
             nk += 1;
         }
         for (k, child) in kids[..nk].iter().flatten().enumerate() {
-            if child.bound <= self.best_score {
+            if child.bound <= self.cutoff() {
                 self.stats.pruned += (nk - k) as u32;
                 break;
             }
@@ -355,7 +428,7 @@ impl Search<'_> {
             if vpv_dist > 0.0 {
                 drop = drop.max(0.5 * c_dist * c_dist / vpv_dist);
             }
-            if evidence - drop <= self.best_score {
+            if evidence - drop <= self.cutoff() {
                 return;
             }
             self.stats.bounded_solves += 1;
@@ -366,6 +439,26 @@ impl Search<'_> {
             self.best_score = score;
             self.best = Some((self.pattern, masses));
         }
+        if self.margin > 0.0 && score > self.cutoff() {
+            // Insertion by score, best first; ties keep the order found.
+            let mut k = self.near.len() - 1;
+            while k > 0 && self.near[k - 1].is_none_or(|(s, _, _)| s < score) {
+                self.near[k] = self.near[k - 1];
+                k -= 1;
+            }
+            self.near[k] = Some((score, self.pattern, masses));
+        }
+    }
+
+    /// The score a subtree's bound must beat: the best's, or with a margin
+    /// the best's less the margin (or the last kept pattern's, once
+    /// [`MAX_ALTERNATIVES`] besides the best are kept).
+    fn cutoff(&self) -> f64 {
+        if self.margin <= 0.0 {
+            return self.best_score;
+        }
+        let last = self.near[MAX_ALTERNATIVES].map_or(f64::NEG_INFINITY, |(s, _, _)| s);
+        (self.best_score - self.margin).max(last)
     }
 }
 

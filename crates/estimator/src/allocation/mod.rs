@@ -78,7 +78,7 @@ use nalgebra::Matrix3;
 use rand_chacha::ChaCha8Rng;
 
 pub use evidence::{BeltReliability, PointEvidence};
-pub use exact::ExactAllocator;
+pub use exact::{Alternatives, ExactAllocator, MAX_ALTERNATIVES};
 pub use monte_carlo::MonteCarloAllocator;
 pub use prior::{AllocationError, AllocationPoint, PointKind, PriorComponent};
 
@@ -216,6 +216,22 @@ impl Allocator {
         match self {
             Self::Exact(e) => e.allocate(measurement),
             Self::MonteCarlo(m) => m.allocate(measurement, rng),
+        }
+    }
+
+    /// As [`Self::allocate`], with the patterns within `margin_nats` of
+    /// the best beside it ([`ExactAllocator::allocate_near_best`]); the
+    /// Monte Carlo solver keeps no runner-up and gives none.
+    #[must_use]
+    pub fn allocate_near_best(
+        &self,
+        measurement: &PayloadMeasurement,
+        rng: &mut ChaCha8Rng,
+        margin_nats: f64,
+    ) -> (Allocation, Alternatives) {
+        match self {
+            Self::Exact(e) => e.allocate_near_best(measurement, margin_nats),
+            Self::MonteCarlo(m) => (m.allocate(measurement, rng), Alternatives::default()),
         }
     }
 }

@@ -807,10 +807,13 @@ fn invalid_measurements_fall_back_to_the_prior() {
 fn branch_and_bound_prunes() {
     let points = reference_points(false);
     let exact = ExactAllocator::new(&points).unwrap();
-    let (_, a) = exact.allocate_with_stats(&measure(&points, &[85.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
+    let (_, a, _) =
+        exact.allocate_with_stats(&measure(&points, &[85.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 0.0);
     assert!(a.leaves < 40, "{a:?}");
-    let (_, f) =
-        exact.allocate_with_stats(&measure(&points, &[74.0, 100.0, 31.0, 35.0, 20.0, 100.0]));
+    let (_, f, _) = exact.allocate_with_stats(
+        &measure(&points, &[74.0, 100.0, 31.0, 35.0, 20.0, 100.0]),
+        0.0,
+    );
     assert!(f.leaves < 162 && f.bounded_solves < 10, "{f:?}");
 }
 
@@ -837,6 +840,81 @@ proptest! {
         assert_bounds(&points, &m);
         if e.status != AllocationStatus::InvalidMeasurement {
             prop_assert!(m.log_score <= e.log_score + 1e-6 * e.log_score.abs().max(1.0));
+        }
+    }
+}
+
+/// The patterns near the best against an exhaustive enumeration: every
+/// pattern of the six reference points (162) scored on its own, as the
+/// exact allocator of single-component priors (its J less the pattern's
+/// prior log weights, which a single component of weight 1 leaves out).
+/// `allocate_near_best` must give the best of them (the same as
+/// `allocate`) and then, best first, every other pattern within the
+/// margin, at most `MAX_ALTERNATIVES`, with the same J (to 1e-6 nats: the
+/// numerical jitter of R is the model's, which the single-component
+/// models set apart, about 2e-8 nats here).
+#[test]
+fn the_patterns_near_the_best_are_those_an_exhaustive_enumeration_finds() {
+    let points = reference_points(false);
+    let exact = ExactAllocator::new(&points).unwrap();
+    let normalised = |i: usize, c: usize| {
+        let total: f64 = points[i].prior.iter().map(PriorComponent::weight).sum();
+        (points[i].prior[c].weight() / total).ln()
+    };
+    for masses in [
+        [78.0, 0.0, 25.0, 25.0, 25.0, 0.0],
+        [74.0, 100.0, 31.0, 35.0, 20.0, 100.0],
+        [80.0, 0.0, 0.0, 23.0, 0.0, 30.0],
+    ] {
+        let m = measure(&points, &masses);
+        let mut all: Vec<(f64, Vec<u8>)> = Vec::new();
+        let sizes: Vec<usize> = points.iter().map(|p| p.prior.len()).collect();
+        let count: usize = sizes.iter().product();
+        for code in 0..count {
+            let mut rest = code;
+            let mut pattern = Vec::new();
+            let mut single = points.clone();
+            let mut ln_p = 0.0;
+            for (i, &n) in sizes.iter().enumerate() {
+                let c = rest % n;
+                rest /= n;
+                pattern.push(u8::try_from(c).unwrap());
+                let mut comp = points[i].prior[c];
+                comp = match comp {
+                    PriorComponent::Empty { .. } => PriorComponent::empty(1.0),
+                    PriorComponent::Gaussian {
+                        mean_kg,
+                        sigma_kg,
+                        min_kg,
+                        max_kg,
+                        ..
+                    } => PriorComponent::gaussian(1.0, mean_kg, sigma_kg, min_kg, max_kg),
+                };
+                single[i].prior = vec![comp];
+                ln_p += normalised(i, c);
+            }
+            let a = ExactAllocator::new(&single).unwrap().allocate(&m);
+            all.push((a.log_score + ln_p, pattern));
+        }
+        all.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let margin = 4.5;
+        let (best, near) = exact.allocate_near_best(&m, margin);
+        assert_eq!(best, exact.allocate(&m), "the best is allocate's");
+        assert_eq!(best.components[..6], all[0].1[..], "{masses:?}");
+        assert!(
+            (best.log_score - all[0].0).abs() < 1e-6,
+            "{}",
+            best.log_score
+        );
+        let expected: Vec<_> = all[1..]
+            .iter()
+            .filter(|(j, _)| *j >= all[0].0 - margin)
+            .take(MAX_ALTERNATIVES)
+            .collect();
+        assert_eq!(near.len(), expected.len(), "{masses:?}: {all:?}");
+        for (a, (j, pattern)) in near.iter().zip(&expected) {
+            assert_eq!(a.components[..6], pattern[..], "{masses:?}");
+            assert!((a.log_score - j).abs() < 1e-6, "{} vs {j}", a.log_score);
         }
     }
 }
