@@ -7,9 +7,9 @@
 //! that change with every door shut (tests/scenarios/height), and on the
 //! drives that start loaded, whose sigmas carry the allocation's ambiguity
 //! (the patterns near the best).
-//! With a roof rack configured and the roll gain calibrated, the roof box
-//! and the bicycles meet the roof-load targets; the whole range of them
-//! (30–80 kg at 1.6–2.1 m) does not yet (ignored, with its misses).
+//! With a roof rack configured and the roll gain calibrated, the roof box,
+//! the bicycles and the whole range of roof loads (30–80 kg at 1.6–2.1 m)
+//! meet the roof-load targets.
 //! Children boarding first are held to every seat within 5 kg by
 //! tests/validation_boarding.rs.
 
@@ -284,16 +284,14 @@ fn with_a_roof_rack_the_roof_box_and_the_bicycles_meet_the_roof_load_targets() {
     assert!(misses.is_empty(), "{misses:#?}");
 }
 
-/// Known not to hold yet (run with `--ignored`): the roof box's drive with
-/// the load's mass and height at the corners of the targets' range (30–80
-/// kg, 1.6–2.1 m) and its middle. At the end every COG coordinate is within
-/// 0.25 % (the observer moves the roof load to its height) and every moment
-/// within its target but one: 80 kg at 1.6 m, Ixx +2.10 %. And right after
-/// the first corner (31 s), before the observer has more than a second of
-/// it, a VALID Ixx lies 3.8 sigma off for 30 kg at 2.1 m (−29 kg·m², sigma
-/// 7.7) and 4.0 sigma for 80 kg at 2.1 m (−74, sigma 18).
+/// The roof box's drive with the load's mass and height at the corners of
+/// the targets' range (30–80 kg, 1.6–2.1 m) and its middle. Before the
+/// observer has measured it, the roof load's height is where a rack's load
+/// can stand (the rack's top to 0.6 m above it), so the height is not VALID
+/// at the first corner (31 s), where it was about 4 sigma off for the loads
+/// at 2.1 m; the observer then moves the load whole (the rack carries it),
+/// which brings 80 kg at 1.6 m from Ixx +2.10 % within its 2 %.
 #[test]
-#[ignore = "80 kg at 1.6 m: Ixx +2.10 %; 30 and 80 kg at 2.1 m: a VALID Ixx about 4 sigma off at the first corner (31 s)"]
 fn with_a_roof_rack_roof_loads_of_30_to_80_kg_at_1_6_to_2_1_m_meet_the_targets() {
     let config = with_roof_rack();
     let file = "tests/scenarios/height/roof_box_doors_shut.toml";

@@ -94,20 +94,60 @@ fn rms_offset_m(span: HeightSpan, c: f64) -> f64 {
     ((b - a) * (b - a) / 12.0 + (mid - c) * (mid - c)).sqrt()
 }
 
-/// RMS of (z − c)² for z uniform on the span, m².
-fn rms_square_offset_m2(span: HeightSpan, c: f64) -> f64 {
+/// RMS of (z − c)² − (p − c)² for z uniform on the span, m²: with
+/// u = z − c and d = p − c, E[(u² − d²)²] = E[u⁴] − 2d²·E[u²] + d⁴,
+/// E[uᵏ] = ((b − c)ᵏ⁺¹ − (a − c)ᵏ⁺¹)/((k + 1)(b − a)).
+fn rms_square_offset_m2(span: HeightSpan, c: f64, p: f64) -> f64 {
     let (a, b) = (span.floor_m, span.top_m);
+    let d2 = (p - c) * (p - c);
     if b - a < 1e-9 {
-        return (a - c) * (a - c);
+        return ((a - c) * (a - c) - d2).abs();
     }
-    let fourth = (libm::pow(b - c, 5.0) - libm::pow(a - c, 5.0)) / (5.0 * (b - a));
-    fourth.max(0.0).sqrt()
+    let moment =
+        |k: f64| (libm::pow(b - c, k + 1.0) - libm::pow(a - c, k + 1.0)) / ((k + 1.0) * (b - a));
+    (moment(4.0) - 2.0 * d2 * moment(2.0) + d2 * d2)
+        .max(0.0)
+        .sqrt()
 }
 
 /// The height's state and sigmas (see the module docs for the rule).
 #[must_use]
 pub fn height_verdict(
     inputs: &HeightInputs,
+    span: HeightSpan,
+    observation: Option<HeightObservation>,
+) -> HeightVerdict {
+    verdict_placed_at(inputs, inputs.cog_z_m, span, observation)
+}
+
+/// A roof rack's load, whose mass the ledger booked on the roof point but
+/// whose height is the rack's prior, placed at `placed_m` (its COG as the
+/// seat model put it): until the roll observer has measured the height,
+/// the load may stand anywhere on `span` (the rack's top to
+/// [`ABOVE_ROOF_M`] above it, a 30–80 kg box or bicycles from 1.6 to
+/// 2.1 m on a 1.5 m rack), uniform. The same rule as an unexplained load's
+/// with its offsets taken from where the seat model put it: for COG z
+/// σ_z,r = (m_r/M)·RMS(z − p), for Ixx and Iyy
+/// σ_I,r = m_r·RMS((z − z_G)² − (p − z_G)²) (the load's parallel-axis term
+/// as it is against as it was placed), in quadrature, and the height is
+/// CONVERGING ([`StateReason::UnexplainedLoad`]: its height is not
+/// explained yet) until an observation's sigma is at most σ_z,r/2.
+/// `inputs.unexplained_kg` is the roof load's mass here.
+#[must_use]
+pub fn roof_load_verdict(
+    inputs: &HeightInputs,
+    placed_m: f64,
+    span: HeightSpan,
+    observation: Option<HeightObservation>,
+) -> HeightVerdict {
+    verdict_placed_at(inputs, placed_m, span, observation)
+}
+
+/// The rule, with the unexplained mass placed at `placed_m` by the seat
+/// model (the loaded COG height for an unexplained load).
+fn verdict_placed_at(
+    inputs: &HeightInputs,
+    placed_m: f64,
     span: HeightSpan,
     observation: Option<HeightObservation>,
 ) -> HeightVerdict {
@@ -120,8 +160,8 @@ pub fn height_verdict(
         };
     }
     let z_g = inputs.cog_z_m;
-    let sigma_z_u = m_u / inputs.vehicle_mass_kg * rms_offset_m(span, z_g);
-    let sigma_i_u = m_u * rms_square_offset_m2(span, z_g);
+    let sigma_z_u = m_u / inputs.vehicle_mass_kg * rms_offset_m(span, placed_m);
+    let sigma_i_u = m_u * rms_square_offset_m2(span, z_g, placed_m);
     let [sz, sxx, syy] = inputs.sigma;
     let sigma = [
         libm::hypot(sz, sigma_z_u),
@@ -316,5 +356,39 @@ mod tests {
         assert!(w.steady(12.5, EstimateState::Converging, y(4800.0), s(30.0)));
         assert!(w.steady(12.6, EstimateState::Valid, y(4995.0), s(30.0)));
         assert!(!w.steady(12.7, EstimateState::Valid, y(f64::NAN), s(30.0)));
+    }
+
+    /// 80 kg on a 1.5 m rack, placed at 1.74 m, in a 1900 kg car whose COG
+    /// is at 0.6 m, the load anywhere on [1.5, 2.1] m. By hand: RMS(z − p)
+    /// = √(0.6²/12 + 0.06²) = 0.183 30 m, σ_z,r = 80/1900·0.183 30 =
+    /// 7.718 mm; with u = z − 0.6 on [0.9, 1.5] and d² = 1.14² = 1.2996,
+    /// E[u²] = (1.5³ − 0.9³)/1.8 = 1.47, E[u⁴] = (1.5⁵ − 0.9⁵)/3 =
+    /// 2.334 42, E[(u² − d²)²] = 2.334 42 − 2·1.2996·1.47 + 1.2996² =
+    /// 0.202 56, σ_I,r = 80·0.450 07 = 36.0 kg·m². The load at 2.1 m is
+    /// 80·(1.5² − 1.14²) = 76.0 kg·m² more Ixx: 2.1 of that sigma. CONVERGING
+    /// until an observation has a sigma of at most 3.86 mm.
+    #[test]
+    fn a_roof_loads_height_spans_the_rack_until_the_roll_narrows_it() {
+        let rack = HeightSpan {
+            floor_m: 1.5,
+            top_m: 2.1,
+        };
+        let mut i = inputs(80.0);
+        i.cog_z_m = 0.6;
+        i.sigma = [0.0, 0.0, 0.0];
+        let v = roof_load_verdict(&i, 1.74, rack, None);
+        assert_eq!(v.state, EstimateState::Converging);
+        assert_eq!(v.reason, Some(StateReason::UnexplainedLoad));
+        assert!((v.sigma[0] - 0.007_718).abs() < 1e-6, "{:?}", v.sigma);
+        assert!((v.sigma[1] - 36.006).abs() < 0.01, "{:?}", v.sigma);
+        assert_eq!(v.sigma[1], v.sigma[2]);
+        let o = |sigma_m| HeightObservation {
+            cog_z_m: 0.62,
+            sigma_m,
+        };
+        let v = roof_load_verdict(&i, 1.74, rack, Some(o(0.0038)));
+        assert_eq!(v.state, EstimateState::Valid);
+        let v = roof_load_verdict(&i, 1.74, rack, Some(o(0.0040)));
+        assert_eq!(v.state, EstimateState::Converging);
     }
 }

@@ -148,6 +148,8 @@ pub struct Estimator {
     pub fuel_level_rejected: u64,
     /// Where an unexplained mass may sit ([`height`]).
     height_span: height::HeightSpan,
+    /// Where a roof rack's load may stand, where a rack is configured.
+    roof_span: Option<height::HeightSpan>,
     /// Convergence restarts after load changes and closed doors.
     pub load_changes: u64,
     /// Load steps the ledger booked.
@@ -214,6 +216,10 @@ impl Estimator {
                     .max(config.vehicle.interior_height_m)
                     + height::ABOVE_ROOF_M,
             },
+            roof_span: config.allocation.roof.as_ref().map(|r| height::HeightSpan {
+                floor_m: r.top_height_m,
+                top_m: r.top_height_m + height::ABOVE_ROOF_M,
+            }),
             load_changes: 0,
             ledger_steps: 0,
             roll_observer: RollObserver::new(RollObserverSettings::from_params(config)),
@@ -781,9 +787,9 @@ impl Estimator {
             let kg = s.seats.values().get(i).copied().unwrap_or(0.0);
             (kg > 0.0).then_some((kg, at))
         });
-        let (movable_kg, placed_at) = match roof {
-            Some((kg, at)) if movable_kg < kg => (kg, at),
-            _ => (movable_kg, payload.cog_m),
+        let (movable_kg, placed_at, rigid) = match roof {
+            Some((kg, at)) if movable_kg < kg => (kg, at, true),
+            _ => (movable_kg, payload.cog_m, false),
         };
         if movable_kg <= 0.0 {
             // No mass the evidence could move: the combined height could
@@ -791,7 +797,16 @@ impl Estimator {
             return;
         }
         let c = height_fusion::combine(seat, &[observed]);
-        let at = |z: f64| height_fusion::reconcile_with_spread(&s.loaded, movable_kg, placed_at, z);
+        // The rack carries its load whole: the booked roof load moves
+        // rigidly, not part of it to the end of the height range.
+        let at = |z: f64| {
+            if rigid {
+                let r = height_fusion::reconcile(&s.loaded, movable_kg, placed_at, z);
+                (r, nalgebra::Vector3::zeros())
+            } else {
+                height_fusion::reconcile_with_spread(&s.loaded, movable_kg, placed_at, z)
+            }
+        };
         let (r, shape) = at(c.cog_z_m);
         // The height's own sigma moves the moments too.
         let ((hi, _), (lo, _)) = (at(c.cog_z_m + c.sigma_m), at(c.cog_z_m - c.sigma_m));
@@ -859,6 +874,27 @@ impl Estimator {
                 sigma_m: o.sigma_m,
             }),
         );
+        // A roof rack's load: booked, but its height the rack's prior.
+        let roof = self.roof_span.zip(self.model.roof_load_cog_m());
+        let verdict = match roof {
+            Some((span, (i, at))) if fused.is_some() => height::roof_load_verdict(
+                &height::HeightInputs {
+                    state: verdict.state,
+                    reason: verdict.reason,
+                    vehicle_mass_kg: e.vehicle_mass_kg,
+                    cog_z_m: e.cog_z_m,
+                    sigma: verdict.sigma,
+                    unexplained_kg: e.seats.values().get(i).copied().unwrap_or(0.0).max(0.0),
+                },
+                at.z,
+                span,
+                observed.map(|o| height::HeightObservation {
+                    cog_z_m: o.cog_z_m,
+                    sigma_m: o.sigma_m,
+                }),
+            ),
+            _ => verdict,
+        };
         e.height_state = verdict.state;
         e.height_reason = verdict.reason;
         [e.sigma.cog_z, e.sigma.inertia_xx, e.sigma.inertia_yy] = verdict.sigma;
