@@ -678,8 +678,13 @@ fn shut_doors_step(
 }
 
 /// With a roof point configured, a roof box (55 kg, centre 1.74 m, over
-/// the rear seats) loaded with every door shut goes to the roof: the height
-/// is VALID, nothing is unexplained, and the targets for roof loads hold
+/// the rear seats) loaded with every door shut goes to the roof: nothing
+/// is unexplained, but on a standing car no roll has measured its height,
+/// so the height is CONVERGING (`UnexplainedLoad`) with a COG z sigma that
+/// covers the rack's range (1.50–2.10 m, uniform, about the 1.74 m the
+/// seat model put it at: at least 55/1735·√(0.6²/12 + 0.06²) = 5.8 mm,
+/// where the rack's prior alone says 55/1735·0.1 = 3.2 mm), and the
+/// targets for roof loads hold
 /// against the truth composed by hand (the empty car plus a 55 kg point):
 /// mass within 0.3 %, COG z within 1 %, Ixx within 2 % (the box is a point
 /// in both, its 1.74 m against the rack's 1.74 m). A 75 kg load on the tow
@@ -699,7 +704,13 @@ fn a_load_with_every_door_shut_goes_to_the_roof_or_the_hitch() {
     let (e, unexplained) = shut_doors_step(&config, z0, z1);
     assert_eq!(unexplained, 0.0);
     assert_eq!(e.state, EstimateState::Valid, "{e:?}");
-    assert_eq!(e.height_state, EstimateState::Valid, "{e:?}");
+    assert_eq!(e.height_state, EstimateState::Converging, "{e:?}");
+    assert_eq!(e.height_reason, Some(StateReason::UnexplainedLoad), "{e:?}");
+    let rack_rms = (0.6_f64 * 0.6 / 12.0 + 0.06 * 0.06).sqrt();
+    assert!(
+        e.sigma.cog_z >= 0.99 * 55.0 / loaded.mass_kg * rack_rms,
+        "{e:?}"
+    );
     let roof = e.seats.get("roof").unwrap();
     assert!((roof - 55.0).abs() < 2.0, "{:?}", e.seats);
     let rel = |a: f64, b: f64| 100.0 * (a - b).abs() / b;
