@@ -160,7 +160,7 @@ impl ExactAllocator {
 
 /// Most patterns [`ExactAllocator::allocate_near_best`] keeps beside the
 /// best.
-pub const MAX_ALTERNATIVES: usize = 8;
+pub const MAX_ALTERNATIVES: usize = 4;
 
 /// The patterns near the best, best first.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
