@@ -153,8 +153,8 @@ const LOADS: [&str; 3] = [
 /// sigmas (measured 0.06, 0.16 and 0.05 %), and the published estimate,
 /// which combines it with the seat model's, COG z within 1 %, Ixx within
 /// 2 % and Iyy within 1 %, each within 3 of its sigmas (measured: roof box
-/// +0.06 %, +1.44 %, +0.10 %; bicycles +0.16 %, +0.06 %, −0.18 %; three
-/// adults −0.05 %, +0.59 %, +0.71 %; the seat model alone read the roof box
+/// +0.06 %, +1.43 %, +0.10 %; bicycles +0.15 %, +0.06 %, −0.18 %; three
+/// adults −0.06 %, +0.57 %, +0.70 %; the seat model alone read the roof box
 /// −4.7 % at 11 sigma).
 #[test]
 fn calibrated_on_its_empty_self_the_reference_car_reads_its_roof_loads_within_one_percent() {
@@ -215,9 +215,9 @@ fn a_wrong_roll_stiffness_is_calibrated_out() {
 
 /// The MPV, whose roll centres stand 70 and 140 mm above the ground (the
 /// links carry part of the load transfer): calibrated on its driver's
-/// drive, its roof box (observer +0.03 %; published COG z +0.03 %, Ixx
-/// +1.20 %, Iyy +0.05 %) and five adults with a roof box at 1.95 m
-/// (−0.13 %; −0.13 %, −0.68 %, −0.11 %) within the targets.
+/// drive, its roof box (observer +0.03 %; published COG z +0.02 %, Ixx
+/// +1.19 %, Iyy +0.05 %) and five adults with a roof box at 1.95 m
+/// (−0.13 %; −0.14 %, −0.69 %, −0.12 %) within the targets.
 #[test]
 fn the_mpv_with_roll_centres_above_ground_reads_its_roof_box() {
     let mpv = mpv7();
