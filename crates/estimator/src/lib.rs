@@ -148,6 +148,8 @@ pub struct Estimator {
     pub fuel_level_rejected: u64,
     /// Where an unexplained mass may sit ([`height`]).
     height_span: height::HeightSpan,
+    /// Where a roof rack's load may stand, where a rack is configured.
+    roof_span: Option<height::HeightSpan>,
     /// Convergence restarts after load changes and closed doors.
     pub load_changes: u64,
     /// Load steps the ledger booked.
@@ -156,6 +158,8 @@ pub struct Estimator {
     /// change (`load_changes` when it started).
     roll_observer: RollObserver,
     roll_observer_load_changes: u64,
+    /// The published height's steadiness over the hold window.
+    height_steadiness: height::HeightSteadiness,
 }
 
 impl Estimator {
@@ -212,10 +216,15 @@ impl Estimator {
                     .max(config.vehicle.interior_height_m)
                     + height::ABOVE_ROOF_M,
             },
+            roof_span: config.allocation.roof.as_ref().map(|r| height::HeightSpan {
+                floor_m: r.top_height_m,
+                top_m: r.top_height_m + height::ABOVE_ROOF_M,
+            }),
             load_changes: 0,
             ledger_steps: 0,
             roll_observer: RollObserver::new(RollObserverSettings::from_params(config)),
             roll_observer_load_changes: 0,
+            height_steadiness: height::HeightSteadiness::new(config.estimator.state.hold_time_s),
             model,
         })
     }
@@ -799,9 +808,9 @@ impl Estimator {
             let kg = s.seats.values().get(i).copied().unwrap_or(0.0);
             (kg > 0.0).then_some((kg, at))
         });
-        let (movable_kg, placed_at) = match roof {
-            Some((kg, at)) if movable_kg < kg => (kg, at),
-            _ => (movable_kg, payload.cog_m),
+        let (movable_kg, placed_at, rigid) = match roof {
+            Some((kg, at)) if movable_kg < kg => (kg, at, true),
+            _ => (movable_kg, payload.cog_m, false),
         };
         if movable_kg <= 0.0 {
             // No mass the evidence could move: the combined height could
@@ -809,7 +818,16 @@ impl Estimator {
             return;
         }
         let c = height_fusion::combine(seat, &[observed]);
-        let at = |z: f64| height_fusion::reconcile_with_spread(&s.loaded, movable_kg, placed_at, z);
+        // The rack carries its load whole: the booked roof load moves
+        // rigidly, not part of it to the end of the height range.
+        let at = |z: f64| {
+            if rigid {
+                let r = height_fusion::reconcile(&s.loaded, movable_kg, placed_at, z);
+                (r, nalgebra::Vector3::zeros())
+            } else {
+                height_fusion::reconcile_with_spread(&s.loaded, movable_kg, placed_at, z)
+            }
+        };
         let (r, shape) = at(c.cog_z_m);
         // The height's own sigma moves the moments too.
         let ((hi, _), (lo, _)) = (at(c.cog_z_m + c.sigma_m), at(c.cog_z_m - c.sigma_m));
@@ -837,7 +855,7 @@ impl Estimator {
 
     /// The estimate of this update: the state from the convergence and
     /// what the update found; a restored estimate while the filters settle.
-    fn publish(&self, now_s: f64, outcome: Outcome) -> Estimate {
+    fn publish(&mut self, now_s: f64, outcome: Outcome) -> Estimate {
         let (state, reason) = self.convergence.state(&Observations {
             now_s,
             outcome,
@@ -877,11 +895,52 @@ impl Estimator {
                 sigma_m: o.sigma_m,
             }),
         );
+        // A roof rack's load: booked, but its height the rack's prior.
+        let roof = self.roof_span.zip(self.model.roof_load_cog_m());
+        let verdict = match roof {
+            Some((span, (i, at))) if fused.is_some() => height::roof_load_verdict(
+                &height::HeightInputs {
+                    state: verdict.state,
+                    reason: verdict.reason,
+                    vehicle_mass_kg: e.vehicle_mass_kg,
+                    cog_z_m: e.cog_z_m,
+                    sigma: verdict.sigma,
+                    unexplained_kg: e.seats.values().get(i).copied().unwrap_or(0.0).max(0.0),
+                },
+                at.z,
+                span,
+                observed.map(|o| height::HeightObservation {
+                    cog_z_m: o.cog_z_m,
+                    sigma_m: o.sigma_m,
+                }),
+            ),
+            _ => verdict,
+        };
         e.height_state = verdict.state;
         e.height_reason = verdict.reason;
         [e.sigma.cog_z, e.sigma.inertia_xx, e.sigma.inertia_yy] = verdict.sigma;
         if let (Some(s), Some(o)) = (fused, observed) {
             self.fuse_roll_height(&mut e, s, o);
+        }
+        let steady = self.height_steadiness.steady(
+            now_s,
+            e.state,
+            [
+                e.cog_z_m,
+                e.inertia_xx_kgm2,
+                e.inertia_yy_kgm2,
+                e.inertia_zz_kgm2,
+            ],
+            [
+                e.sigma.cog_z,
+                e.sigma.inertia_xx,
+                e.sigma.inertia_yy,
+                e.sigma.inertia_zz,
+            ],
+        );
+        if !steady && e.height_state == EstimateState::Valid {
+            e.height_state = EstimateState::Converging;
+            e.height_reason = Some(StateReason::Moving);
         }
         e
     }
@@ -930,7 +989,22 @@ pub fn estimate_of(model: &VehicleModel, s: &Solution) -> Estimate {
         inertia_yy_kgm2: i[(1, 1)],
         inertia_zz_kgm2: i[(2, 2)],
         seats: s.seats.clone(),
-        sigma: s.sigma.clone(),
+        sigma: published_sigma(s),
+    }
+}
+
+/// The solution's sigmas with the allocation's ambiguity added in
+/// quadrature to the height's and the moments' (the mixture over the
+/// patterns near the best, [`vehicle_model::Ambiguity`]).
+fn published_sigma(s: &Solution) -> Sigma {
+    let v = &s.ambiguity.variance;
+    let widen = |sigma: f64, k: usize| (sigma * sigma + v[k]).sqrt();
+    Sigma {
+        cog_z: widen(s.sigma.cog_z, 0),
+        inertia_xx: widen(s.sigma.inertia_xx, 1),
+        inertia_yy: widen(s.sigma.inertia_yy, 2),
+        inertia_zz: widen(s.sigma.inertia_zz, 3),
+        ..s.sigma.clone()
     }
 }
 
