@@ -631,6 +631,13 @@ impl VehicleModel {
         let y0 = outputs(&loaded);
         let mut jac = [Outputs::zeros(); MAX_POINTS];
         for (i, col) in jac.iter_mut().enumerate().take(n) {
+            // A point with no covariance (an empty one) has a column the sum
+            // below never reads (it skips zero covariances): leave it zero
+            // and save the composition.
+            let cov = &allocation.covariance;
+            if (0..n).all(|k| cov[i][k] == 0.0 && cov[k][i] == 0.0) {
+                continue;
+            }
             let step = allocation.sigma_kg[i].max(0.5);
             let mut up = [0.0; MAX_POINTS];
             up[..n].copy_from_slice(masses);
