@@ -629,6 +629,20 @@ impl VehicleModel {
             )
         };
         let y0 = outputs(&loaded);
+        // The summed bodies without the empty ones: an empty body adds an
+        // exact zero (±0) to every sum of the composition, which leaves
+        // the (z, Ixx, Iyy, Izz) of a column the same bits (they are not
+        // zeros), so the columns compose only these.
+        let mut live = [MassProperties::ZERO; MAX_POINTS + 1];
+        let mut live_slot = [usize::MAX; MAX_POINTS + 1];
+        let mut n_live = 0;
+        for (j, b) in bodies[summed].iter().enumerate() {
+            if *b != MassProperties::ZERO {
+                live[n_live] = *b;
+                live_slot[j] = n_live;
+                n_live += 1;
+            }
+        }
         let mut jac = [Outputs::zeros(); MAX_POINTS];
         for (i, col) in jac.iter_mut().enumerate().take(n) {
             // A point with no covariance (an empty one) has a column the sum
@@ -644,9 +658,22 @@ impl VehicleModel {
             up[i] += step;
             // Only point i's body moves: the others are the same bodies,
             // so the same sum as composing `up` afresh, bit for bit.
-            let mut moved = bodies;
-            moved[1 + i] = self.point_body(&up[..n], i);
-            *col = (outputs(&MassProperties::combine(&moved[summed])) - y0) / step;
+            let body = self.point_body(&up[..n], i);
+            let moved = match live_slot.get(1 + i) {
+                Some(&k) if k < n_live => {
+                    let kept = live[k];
+                    live[k] = body;
+                    let moved = MassProperties::combine(&live[..n_live]);
+                    live[k] = kept;
+                    moved
+                }
+                _ => {
+                    let mut all = bodies;
+                    all[1 + i] = body;
+                    MassProperties::combine(&all[summed])
+                }
+            };
+            *col = (outputs(&moved) - y0) / step;
         }
         let mut var = Outputs::zeros();
         for i in 0..n {
@@ -663,7 +690,17 @@ impl VehicleModel {
             if m <= 0.0 {
                 continue;
             }
-            let occ = self.occupants.occupant(m, *h);
+            // Where the point's body is the occupant (not a roof load, a
+            // tow-ball load or the fuel taking the slot over), it is the one
+            // composed.
+            let taken_over = self.roof.is_some_and(|(j, _, _)| j == i)
+                || self.hitch.is_some_and(|(j, _)| j == i)
+                || i == self.fuel_slot();
+            let occ = if taken_over {
+                self.occupants.occupant(m, *h)
+            } else {
+                bodies[1 + i]
+            };
             let dz = m * u.occupant_cog_height_sigma_m / loaded.mass_kg;
             // Moving the occupant up by σ_h changes Ixx and Iyy by about
             // 2·m·(z_occ − z)·σ_h (parallel axis), Izz not at all.
