@@ -8,9 +8,10 @@ Every VIPE_* message starts with its E2E header: on classic CAN the Profile 2
 CRC (CRC-8H2F) in byte 0 and the 4-bit counter (`AliveCounter`) in the low
 nibble of byte 1, the data after it from bit 12 on; on CAN FD the Profile 5
 CRC-16 in bytes 0-1 (little endian) and the 8-bit counter in byte 2, the same
-data 12 bits later (from bit 24 on), in a 12-byte frame. Data IDs follow from
-the message's identifier: Profile 2's list for the counter value c is
-16 * (ID mod 16) + c, Profile 5's data ID is the identifier itself
+data 12 bits later (from bit 24 on), in a 16-byte frame: E2E covers bytes
+0-11, bytes 12-15 hold SecOC's freshness and authenticator (0 when it is
+off; docs/e2e.md). Data IDs follow from the message's identifier: Profile
+2's list for the counter value c is 16 * (ID mod 16) + c, Profile 5's data ID is the identifier itself
 (crates/gateway/src/mapping.rs, `output_profile`).
 
 Usage: python3 tools/make_output_dbc.py   (writes the three files)
@@ -162,7 +163,7 @@ def messages(vehicle):
 def dbc(vehicle, fd):
     p2 = not fd
     header_bits = 12 if p2 else 24
-    length = 8 if p2 else 12
+    length = 8 if p2 else 16
     title = {("ref", False): "inertiad outputs 2.0",
              ("ref", True): "inertiad outputs, CAN FD 2.0",
              ("mpv7", False): "inertiad outputs, mpv7 seven-seat MPV 2.0"}[(vehicle, fd)]
@@ -182,8 +183,14 @@ def dbc(vehicle, fd):
         else:
             lines.append(' SG_ Crc : 0|16@1+ (1,0) [0|65535] "" CHASSIS')
             lines.append(' SG_ AliveCounter : 16|8@1+ (1,0) [0|255] "" CHASSIS')
-            e2e = (f"E2E Profile 5: Crc (CRC-16/CCITT-FALSE) in bytes 0-1, AliveCounter in "
-                   f"byte 2, DataID = 0x{mid:04X}")
+            e2e = (f"E2E Profile 5 over bytes 0-11 (the authentic PDU): Crc "
+                   f"(CRC-16/CCITT-FALSE) in bytes 0-1, AliveCounter in byte 2, DataID = "
+                   f"0x{mid:04X}. SecOC (optional, [can.output_secoc]) in bytes 12-15: "
+                   f"SecOcFreshness, the freshness value's last 8 bits, then SecOcMac, the "
+                   f"first 24 bits of AES-128-CMAC over the data ID 0x{mid:04X} (2 bytes, big "
+                   f"endian), bytes 0-11 and the 48-bit freshness value (trip counter, 16 bits, "
+                   f"then the update's number modulo 2^32), both big endian; 0 when SecOC "
+                   f"is off")
         mine = [f'CM_ BO_ {mid} "{text} (0x{mid:03X}). {e2e}.";']
         bit = header_bits
         for (sname, bits, factor, lo, hi, unit, signed, scomment) in sigs:
@@ -193,7 +200,17 @@ def dbc(vehicle, fd):
                              f'[{lo:g}|{hi:g}] "{unit}" CHASSIS')
                 mine.append(f'CM_ SG_ {mid} {sname} "{scomment}";')
             bit += bits
-        assert bit <= length * 8, (name, bit)
+        assert bit <= (length - 4 if fd else length) * 8, (name, bit)
+        if fd:
+            # SecOC's secured PDU after the 12-byte authentic PDU, most
+            # significant bit first (cantools' apply_authenticator): big
+            # endian signals whose start bit is the most significant one.
+            lines.append(' SG_ SecOcFreshness : 103|8@0+ (1,0) [0|255] "" CHASSIS')
+            lines.append(' SG_ SecOcMac : 111|24@0+ (1,0) [0|16777215] "" CHASSIS')
+            mine.append(f'CM_ SG_ {mid} SecOcFreshness "SecOC: the last 8 bits of the '
+                        f'freshness value (see the message comment); 0 when SecOC is off.";')
+            mine.append(f'CM_ SG_ {mid} SecOcMac "SecOC: the first 24 bits of the '
+                        f'authenticator (see the message comment); 0 when SecOC is off.";')
         lines.append("")
         comments += mine
         comments.append(f'CM_ SG_ {mid} Crc "E2E CRC over the rest of the frame and the data ID '
@@ -205,9 +222,10 @@ def dbc(vehicle, fd):
             f'of n means that the frames of n - 1 updates were lost; a repeated value a repeated '
             f'frame.";')
     ids = ", ".join(f"{n} 0x{i:03X}" for n, i, _, _ in msgs)
-    fd_text = (" on CAN FD: the messages and signals of inertiad.dbc, each a 12-byte CAN FD "
+    fd_text = (" on CAN FD: the messages and signals of inertiad.dbc, each a 16-byte CAN FD "
                "frame with bit rate switch (VFrameFormat StandardCAN_FD, CANFD_BRS 1), the "
-               "header 3 bytes long and every data signal 12 bits later" if fd else "")
+               "header 3 bytes long and every data signal 12 bits later, bytes 12-15 SecOC's "
+               "truncated freshness value and authenticator (0 when SecOC is off)" if fd else "")
     veh = " on the mpv7 seven-seat MPV (config/mpv7.toml)" if vehicle == "mpv7" else ""
     head = (f'CM_ "Outputs of inertiad, the vehicle inertial parameter estimator (VIPE){fd_text}'
             f'{veh}: estimates of the loaded vehicle, broadcast every update '

@@ -32,6 +32,14 @@ pub fn run(
             .inputs()
             .filter(|i| i.secoc.is_some())
             .map(|i| i.message.to_owned())
+            .chain(
+                loaded
+                    .config
+                    .can
+                    .output_secoc
+                    .as_ref()
+                    .map(|_| "the broadcasts (VIPE_*)".to_owned()),
+            )
             .collect();
         if let Some(head) = line.strip_suffix(")\n") {
             line = format!("{head}; SecOC on {} with its key)\n", secured.join(", "));

@@ -453,6 +453,13 @@ pub fn secoc_keys(
                 .secoc_sync
                 .as_ref()
                 .map(|s| ("can.secoc_sync.key".to_owned(), &s.key)),
+        )
+        .chain(
+            config
+                .can
+                .output_secoc
+                .as_ref()
+                .map(|s| ("can.output_secoc.key".to_owned(), &s.key)),
         );
     for (at, name) in named {
         if keys.get(name).is_some() {
@@ -480,5 +487,5 @@ pub fn secoc_keys(
 /// Whether any input of `config` is secured with SecOC.
 #[must_use]
 pub fn has_secoc(config: &Config) -> bool {
-    config.can.inputs().any(|i| i.secoc.is_some())
+    config.can.inputs().any(|i| i.secoc.is_some()) || config.can.output_secoc.is_some()
 }

@@ -34,7 +34,9 @@ mod validate;
 
 pub use diagnostics::{DEFAULT_KEY_CREDENTIAL, DiagnosticsConfig};
 pub use e2e::{E2eInputConfig, StateMachineConfig};
-pub use secoc::{DEFAULT_SECOC_KEY_CREDENTIAL, SecOcInputConfig, SecOcLayout, SecOcSyncConfig};
+pub use secoc::{
+    DEFAULT_SECOC_KEY_CREDENTIAL, SecOcInputConfig, SecOcLayout, SecOcOutputConfig, SecOcSyncConfig,
+};
 
 use inertiad_estimator::input::{InputRole, PerInput};
 use inertiad_estimator::params::fixed_len;
@@ -135,6 +137,9 @@ pub struct CanConfig {
     /// Toyota's SecOC synchronisation message, if the car sends one.
     #[serde(default)]
     pub secoc_sync: Option<SecOcSyncConfig>,
+    /// SecOC on the broadcasts (CAN FD output DBC only); absent: off.
+    #[serde(default)]
+    pub output_secoc: Option<secoc::SecOcOutputConfig>,
 }
 
 fn e2e_on() -> bool {

@@ -294,6 +294,106 @@ impl SecOcSyncConfig {
     }
 }
 
+/// The SecOC protection of the `VIPE_*` broadcasts (`[can.output_secoc]`,
+/// docs/e2e.md), on a CAN FD output DBC only (a classic frame has no room):
+/// after the authentic PDU (the E2E-protected bytes before the DBC's
+/// `SecOcFreshness` signal) the last `freshness_tx_bits` of the 48-bit
+/// freshness value (the trip counter, 16 bits, then the update's number
+/// modulo 2^32) and the first `mac_bits` of AES-128-CMAC over the data ID,
+/// the authentic PDU and the complete freshness value.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SecOcOutputConfig {
+    /// How many of the freshness value's last bits a frame carries (the
+    /// DBC's `SecOcFreshness` width); default 8.
+    #[serde(default = "default_output_freshness_tx_bits")]
+    pub freshness_tx_bits: u32,
+    /// How many of the authenticator's first bits a frame carries (the
+    /// DBC's `SecOcMac` width); default 24 (AUTOSAR's 24-bit CMAC with an
+    /// 8-bit freshness value).
+    #[serde(default = "default_output_mac_bits")]
+    pub mac_bits: u32,
+    /// Added to a message's identifier (modulo 2^16) to make its 16-bit
+    /// data ID; default 0: the identifier.
+    #[serde(default)]
+    pub data_id_base: u16,
+    /// The credential the 128-bit key is read from (its name, never the
+    /// key).
+    #[serde(default = "default_key")]
+    pub key: String,
+}
+
+fn default_output_freshness_tx_bits() -> u32 {
+    8
+}
+
+fn default_output_mac_bits() -> u32 {
+    24
+}
+
+impl SecOcOutputConfig {
+    /// The complete freshness value's width: 16 trip counter bits above 32
+    /// bits of the update's number.
+    pub const FRESHNESS_BITS: u32 = 48;
+
+    /// The complete freshness value of update `update` in trip `trip`.
+    #[must_use]
+    pub fn freshness(trip: u16, update: u64) -> u64 {
+        (u64::from(trip) << 32) | (update & 0xFFFF_FFFF)
+    }
+
+    /// The data ID of the message of identifier `id`.
+    #[must_use]
+    pub fn data_id(&self, id: u32) -> u16 {
+        #[expect(
+            clippy::cast_possible_truncation,
+            reason = "the data ID is the identifier plus the base modulo 2^16"
+        )]
+        let low = id as u16;
+        low.wrapping_add(self.data_id_base)
+    }
+
+    /// The codec's configuration of a message of identifier `id` whose
+    /// authentic PDU is `payload_len` bytes.
+    #[must_use]
+    pub fn secoc_config(&self, id: u32, payload_len: usize) -> SecOcConfig {
+        SecOcConfig {
+            data_id: self.data_id(id),
+            payload_len,
+            freshness_bits: Self::FRESHNESS_BITS,
+            freshness_tx_bits: self.freshness_tx_bits,
+            mac_bits: self.mac_bits,
+            // A sender's configuration: the receivers choose their own.
+            acceptance_window: 1 << self.freshness_tx_bits.clamp(1, 17).saturating_sub(1),
+        }
+    }
+
+    /// The checks that need no DBC.
+    ///
+    /// # Errors
+    /// (field, what is wrong).
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        if !(1..=Self::FRESHNESS_BITS).contains(&self.freshness_tx_bits) {
+            return Err((
+                "freshness_tx_bits",
+                format!(
+                    "{}: 1 to the freshness value's {} bits",
+                    self.freshness_tx_bits,
+                    Self::FRESHNESS_BITS
+                ),
+            ));
+        }
+        if !(1..=128).contains(&self.mac_bits) {
+            return Err(("mac_bits", format!("{}: 1 to 128 bits", self.mac_bits)));
+        }
+        SecOcInputConfig {
+            key: self.key.clone(),
+            ..SecOcInputConfig::toyota()
+        }
+        .check()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -379,6 +479,38 @@ mod tests {
         assert_eq!(refused(|g| g.key = "/etc/inertiad/secoc-key".into()), "key");
         assert_eq!(refused(|g| g.key = String::new()), "key");
         assert_eq!(generic().check(), Ok(()));
+    }
+
+    #[test]
+    fn the_broadcasts_freshness_is_the_trip_above_the_update_and_bad_widths_are_refused() {
+        let c: SecOcOutputConfig = toml::from_str("").unwrap();
+        assert_eq!(
+            (c.freshness_tx_bits, c.mac_bits, c.data_id(0x6A0)),
+            (8, 24, 0x6A0)
+        );
+        // Trip 3, update 2^32 + 5: the update wraps at 32 bits.
+        assert_eq!(
+            SecOcOutputConfig::freshness(3, (1 << 32) + 5),
+            0x0003_0000_0005
+        );
+        let s = c.secoc_config(0x6A0, 12);
+        // 12 bytes, 8 + 24 bits: the 16-byte FD frame.
+        assert_eq!(s.secured_len(), 16);
+        let based = SecOcOutputConfig {
+            data_id_base: 0xFF00,
+            ..c.clone()
+        };
+        assert_eq!(based.data_id(0x6A0), 0x05A0);
+        let refused = |f: fn(&mut SecOcOutputConfig)| {
+            let mut o = c.clone();
+            f(&mut o);
+            o.check().unwrap_err().0
+        };
+        assert_eq!(refused(|o| o.freshness_tx_bits = 0), "freshness_tx_bits");
+        assert_eq!(refused(|o| o.freshness_tx_bits = 49), "freshness_tx_bits");
+        assert_eq!(refused(|o| o.mac_bits = 129), "mac_bits");
+        assert_eq!(refused(|o| o.key = "../k".into()), "key");
+        assert_eq!(c.check(), Ok(()));
     }
 
     #[test]

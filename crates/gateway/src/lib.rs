@@ -40,6 +40,7 @@
 )]
 
 pub mod mapping;
+pub mod output_secoc;
 pub mod protection;
 mod sync;
 
@@ -79,6 +80,9 @@ pub enum GatewayError {
         /// The credential's name.
         name: String,
     },
+    /// `[can.output_secoc]` does not fit the output DBC.
+    #[error("can.output_secoc: {0}")]
+    OutputSecOc(String),
     /// The synchronisation message's identifier is an input message's.
     #[error("can.secoc_sync.id: {id:#x} is the identifier of an input message")]
     SyncIdTaken {
@@ -355,6 +359,11 @@ pub struct Gateway {
     secoc_config: PerInput<Option<inertiad_config::SecOcInputConfig>>,
     /// Toyota's synchronisation message, if configured.
     sync: Option<sync::SyncReceiver>,
+    /// SecOC on the broadcasts, if configured (`[can.output_secoc]`).
+    output_secoc_config: Option<inertiad_config::SecOcOutputConfig>,
+    /// Its sender, once the key is given; until then the broadcasts go
+    /// out with zeros in SecOC's bytes.
+    output_secoc: Option<output_secoc::OutputSecOc>,
     /// Stamp of the first accepted frame: the update grid's origin.
     epoch_ns: Option<u64>,
     /// Stamp of the last accepted frame.
@@ -412,6 +421,10 @@ impl Gateway {
         {
             return Err(GatewayError::SyncIdTaken { id: s.id() });
         }
+        let output_secoc_config = config.can.output_secoc.clone();
+        if let Some(c) = &output_secoc_config {
+            output_secoc::output_layouts(&output_db, c).map_err(GatewayError::OutputSecOc)?;
+        }
         Ok(Self {
             inputs,
             outputs: OutputMap::new(output_db, estimator.model().point_names())?,
@@ -421,6 +434,8 @@ impl Gateway {
             secoc: PerInput::default(),
             secoc_config: PerInput::from_fn(|role| config.can.input(role)?.secoc.cloned()),
             sync,
+            output_secoc_config,
+            output_secoc: None,
             epoch_ns: None,
             last_stamp_ns: None,
             next_update_ns: None,
@@ -478,10 +493,26 @@ impl Gateway {
                 stuck: false,
             });
         }
+        let output = match &self.output_secoc_config {
+            Some(c) => {
+                let key = keys
+                    .get(&c.key)
+                    .ok_or_else(|| GatewayError::MissingSecOcKey {
+                        key: "can.output_secoc.key".to_owned(),
+                        name: c.key.clone(),
+                    })?;
+                Some(
+                    output_secoc::OutputSecOc::new(self.outputs.database(), c, key, keys.trip)
+                        .map_err(GatewayError::OutputSecOc)?,
+                )
+            }
+            None => None,
+        };
         if let Some(s) = self.sync.as_mut() {
             s.set_key(keys)?;
         }
         self.secoc = guards;
+        self.output_secoc = output;
         Ok(())
     }
 
@@ -687,7 +718,10 @@ impl Gateway {
         let mut estimate = self.estimator.update(self.seconds(due));
         // Published on the input's own time base (docs/design.md 5).
         estimate.t_s = Some(due as f64 * 1e-9);
-        let broadcast = self.outputs.encode(&estimate, self.updates);
+        let mut broadcast = self.outputs.encode(&estimate, self.updates);
+        if let Some(s) = &self.output_secoc {
+            s.sign(&mut broadcast, self.updates);
+        }
         self.updates += 1;
         self.counters.encode_saturated += broadcast.saturated + broadcast.failed;
         self.counters.transmitted += broadcast.frames.len() as u64;

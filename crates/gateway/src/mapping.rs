@@ -1104,6 +1104,8 @@ struct MappedOutput {
     slots: Vec<(usize, Carried)>,
     /// The message's E2E protection.
     profile: Profile,
+    /// The bytes the E2E header protects ([`crate::protection::authentic_len`]).
+    authentic: usize,
     /// One value per signal of the message; signals the contract does not
     /// name stay 0.
     scratch: Vec<f64>,
@@ -1170,6 +1172,7 @@ impl OutputMap {
                 message,
                 slots,
                 profile,
+                authentic: crate::protection::authentic_len(m),
                 scratch: vec![0.0; m.signals().len()],
             });
         }
@@ -1201,7 +1204,7 @@ impl OutputMap {
             let counter = (update % span) as u8;
             buf.fill(0);
             let encoded = m.encode_into(&o.scratch, &mut buf).ok().and_then(|report| {
-                o.profile.protect(&mut buf[..m.size()], counter).ok()?;
+                o.profile.protect(&mut buf[..o.authentic], counter).ok()?;
                 let kind = if m.is_fd() {
                     FrameKind::Fd {
                         brs: m.brs(),

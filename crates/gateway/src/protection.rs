@@ -76,6 +76,21 @@ pub fn output_profile(m: &Message) -> Result<Profile, String> {
     Ok(profile)
 }
 
+/// The name of the SecOC truncated freshness value's signal (CAN FD).
+pub const SECOC_FRESHNESS_SIGNAL: &str = "SecOcFreshness";
+/// The name of the SecOC truncated authenticator's signal (CAN FD).
+pub const SECOC_MAC_SIGNAL: &str = "SecOcMac";
+
+/// The authentic PDU's length of an output message: the bytes before its
+/// `SecOcFreshness` signal (a big endian signal starts at its most
+/// significant bit, in its first byte), else the whole frame. The E2E
+/// header protects those bytes; SecOC's fields follow them.
+#[must_use]
+pub fn authentic_len(m: &Message) -> usize {
+    m.signal(SECOC_FRESHNESS_SIGNAL)
+        .map_or(m.size(), |s| usize::from(s.start_bit() / 8).min(m.size()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -62,6 +62,11 @@ impl UncheckedConfig {
                 );
             }
         }
+        if let Some(out) = &c.output_secoc
+            && let Err((field, reason)) = out.check()
+        {
+            return fail(format!("can.output_secoc.{field}"), reason);
+        }
         for input in c.inputs() {
             if input.message.is_empty() {
                 return fail(input.key("message"), "must not be empty");
