@@ -136,7 +136,13 @@ fn decoded_broadcasts(log: &str, dbc: &str) -> Vec<Decoded> {
                 .decode(&bytes)
                 .unwrap()
                 .into_iter()
-                .filter(|(n, _)| *n != "Crc" && *n != "AliveCounter")
+                // SecOC's fields (FD only) are 0 with SecOC off: a value
+                // that is not stays and makes the comparison fail.
+                .filter(|(n, v)| {
+                    *n != "Crc"
+                        && *n != "AliveCounter"
+                        && !(n.starts_with("SecOc") && v.abs() < 0.5)
+                })
                 .map(|(n, v)| (n.to_owned(), v))
                 .collect();
             (stamp.to_owned(), m.name().to_owned(), values)
@@ -279,7 +285,7 @@ fn replay_of_the_fd_log_gives_the_classic_estimates_bit_for_bit() {
         // and counter width).
         let o = view.as_object_mut().unwrap();
         o.remove("source");
-        for key in ["Crc", "AliveCounter"] {
+        for key in ["Crc", "AliveCounter", "SecOcFreshness", "SecOcMac"] {
             o["values"].as_object_mut().unwrap().remove(key);
         }
         for m in o["messages"].as_object_mut().unwrap().values_mut() {
@@ -345,13 +351,13 @@ print(n)
         "IMU_AccelFD": [0x230, 16, true],
         "VEH_StatusFD": [0x310, 8, true],
         "SEAT_BeltsFD": [0x330, 8, true],
-        "VIPE_Mass": [0x6A0, 12, true],
-        "VIPE_Cog": [0x6A1, 12, true],
-        "VIPE_Inertia": [0x6A2, 12, true],
-        "VIPE_Occupancy": [0x6A3, 12, true],
-        "VIPE_Uncertainty": [0x6A4, 12, true],
-        "VIPE_UncertaintyInertia": [0x6A6, 12, true],
-        "VIPE_SeatSigma": [0x6A7, 12, true],
+        "VIPE_Mass": [0x6A0, 16, true],
+        "VIPE_Cog": [0x6A1, 16, true],
+        "VIPE_Inertia": [0x6A2, 16, true],
+        "VIPE_Occupancy": [0x6A3, 16, true],
+        "VIPE_Uncertainty": [0x6A4, 16, true],
+        "VIPE_UncertaintyInertia": [0x6A6, 16, true],
+        "VIPE_SeatSigma": [0x6A7, 16, true],
     });
     assert_eq!(messages, expected);
     // And ours, through the library: the same is_fd, the frame lengths and

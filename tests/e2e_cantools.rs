@@ -333,7 +333,15 @@ fn every_simulated_and_broadcast_frame_carries_the_crc_cantools_computes() {
         for (id, data) in log_frames(&out) {
             let p2 = (!fd).then(|| output_data_ids(id));
             let p5 = u16::try_from(id).unwrap();
-            crc_case(&mut cases, &mut ours, &data, p2, p5, data.len());
+            // On CAN FD the E2E header covers bytes 0-11 (the DBC's message
+            // comments); bytes 12-15 are SecOC's, 0 with SecOC off.
+            let len = if fd {
+                assert_eq!((data.len(), &data[12..]), (16, &[0u8; 4][..]), "{id:#x}");
+                12
+            } else {
+                data.len()
+            };
+            crc_case(&mut cases, &mut ours, &data, p2, p5, len);
             counts[2 * k + 1] += 1;
         }
     }

@@ -3,7 +3,8 @@
 //! CRC is right, the counter) and its SecOC verdict (`[can.<role>.secoc]`,
 //! with `--secoc-key`), as the gateway checks them: SecOC first, E2E on a
 //! frame that passed it (docs/e2e.md). Each message keeps its own counter
-//! and freshness state through the log.
+//! and freshness state through the log. The `VIPE_*` broadcasts get their
+//! SecOC verdict too where `[can.output_secoc]` secures them.
 
 use crate::config::Config;
 use crate::estimator::input::{InputRole, PerInput};
@@ -20,6 +21,8 @@ pub struct Checks {
     map: InputMap,
     counters: PerInput<CounterState>,
     secoc: PerInput<Option<(SecOc, FreshnessState)>>,
+    /// The secured broadcasts' receivers by identifier (`None`: no key).
+    outputs: Vec<(u32, Option<(SecOc, FreshnessState)>)>,
     /// Secured frames seen.
     pub secured: u64,
     /// Secured frames that failed verification.
@@ -33,7 +36,25 @@ impl Checks {
     ///
     /// # Errors
     /// The inputs do not fit the DBC.
-    pub fn new(config: &Config, db: Database, keys: Option<&SecOcKeys>) -> Result<Self, String> {
+    pub fn new(
+        config: &Config,
+        db: Database,
+        output_db: &Database,
+        keys: Option<&SecOcKeys>,
+    ) -> Result<Self, String> {
+        let mut outputs = Vec::new();
+        if let Some(c) = &config.can.output_secoc {
+            let layouts = crate::gateway::output_secoc::output_layouts(output_db, c)
+                .map_err(|e| format!("can.output_secoc: {e}"))?;
+            for (id, layout) in layouts {
+                let receiver = keys.and_then(|k| {
+                    let secoc = SecOc::new(layout, k.get(&c.key)?).ok()?;
+                    let first = crate::config::SecOcOutputConfig::freshness(k.trip, 0);
+                    Some((secoc, FreshnessState::expecting(first)))
+                });
+                outputs.push((id, receiver));
+            }
+        }
         let map = InputMap::new(config, db).map_err(|e| e.to_string())?;
         let secoc = PerInput::from_fn(|role| {
             let c = config.can.input(role)?.secoc?;
@@ -47,6 +68,7 @@ impl Checks {
             map,
             counters: PerInput::default(),
             secoc,
+            outputs,
             secured: 0,
             failed: 0,
         })
@@ -66,9 +88,18 @@ impl Checks {
         let Some(frame) = CanFrame::new(id, extended, data, kind) else {
             return;
         };
-        if let Some((role, _)) = self.map.secured(&frame) {
+        let output = (!extended)
+            .then(|| self.outputs.iter_mut().find(|(i, _)| *i == id))
+            .flatten();
+        let (receiver, is_output) = match (output, self.map.secured(&frame)) {
+            (Some((_, r)), _) => (r.as_mut(), true),
+            (None, Some((role, _))) => (self.secoc[role].as_mut(), false),
+            (None, None) => (None, false),
+        };
+        if is_output || self.map.secured(&frame).is_some() {
             self.secured += 1;
-            let verdict = match self.secoc[role].as_mut() {
+            let has_key = receiver.is_some();
+            let verdict = match receiver {
                 Some((s, state)) => s.verify(data, state).map(|v| v.freshness),
                 None => Err(VerifyError::MacMismatch),
             };
@@ -78,7 +109,7 @@ impl Checks {
                 }
                 Err(e) => {
                     self.failed += 1;
-                    let why = match (self.secoc[role].is_some(), e) {
+                    let why = match (has_key, e) {
                         (false, _) => "no_key",
                         (_, VerifyError::MacMismatch) => "mac",
                         (_, VerifyError::OutsideWindow) => "freshness",

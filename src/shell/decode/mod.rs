@@ -91,7 +91,7 @@ pub fn run(opts: &DecodeOptions) -> Result<(), ShellError> {
     let checks = match (&opts.config, opts.json) {
         (Some(path), true) => {
             let lc = load::config_from(path)?;
-            let (input_db, _) = load::dbcs(&lc)?;
+            let (input_db, output_db) = load::dbcs(&lc)?;
             let keys = match &opts.secoc_key {
                 Some(k) => {
                     let mut keys = load::secoc_keys(&lc.config, load::SecOcKeySource::File(k))?;
@@ -101,7 +101,7 @@ pub fn run(opts: &DecodeOptions) -> Result<(), ShellError> {
                 None => None,
             };
             Some(std::cell::RefCell::new(
-                checks::Checks::new(&lc.config, input_db, keys.as_ref())
+                checks::Checks::new(&lc.config, input_db, &output_db, keys.as_ref())
                     .map_err(|e| ShellError::Config(format!("{}: {e}", path.display())))?,
             ))
         }

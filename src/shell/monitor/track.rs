@@ -54,6 +54,8 @@ struct Track {
     is_sigma: Vec<bool>,
     /// The message's E2E profile, where its header is the contract's.
     profile: Option<Profile>,
+    /// The bytes its E2E header protects (before SecOC's, on CAN FD).
+    authentic: usize,
     /// Frames whose E2E CRC matched.
     crc_ok: u64,
     /// Frames whose E2E CRC did not match (their values are not taken).
@@ -110,6 +112,7 @@ impl Tracker {
                     sigma_of: vec![None; n],
                     is_sigma: vec![false; n],
                     profile: inertiad_gateway::protection::output_profile(m).ok(),
+                    authentic: inertiad_gateway::protection::authentic_len(m),
                     crc_ok: 0,
                     crc_errors: 0,
                 }
@@ -226,7 +229,11 @@ impl Tracker {
         }
         if let Some(profile) = track.profile {
             // The counter is judged below, over every frame: only the CRC here.
-            let status = profile.check(Some(frame.data()), &mut CounterState::default());
+            let data = frame.data();
+            let status = profile.check(
+                Some(&data[..track.authentic.min(data.len())]),
+                &mut CounterState::default(),
+            );
             if matches!(status, CheckStatus::WrongCrc | CheckStatus::WrongLength) {
                 track.crc_errors += 1;
                 return FrameResult::Bad;

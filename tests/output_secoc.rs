@@ -1,0 +1,192 @@
+//! SecOC on the broadcasts (`[can.output_secoc]`, docs/e2e.md): the bundled
+//! drive replayed with the reference configuration's inputs and the CAN FD
+//! output DBC, signed with a key; every `VIPE_*` frame checked by Python's
+//! `cryptography` AES-CMAC (an implementation no one here wrote) with the
+//! layout the DBC documents, and by `decode --json --secoc-key`, which
+//! refuses a tampered frame and a replayed one. A classic output DBC is
+//! refused by check-config.
+
+use inertiad_testkit::{DRIVE, python_script, root, run, temp_dir};
+use std::path::{Path, PathBuf};
+
+/// The key of the tests (RFC 4493's).
+const KEY_HEX: &str = "2b7e151628aed2a6abf7158809cf4f3c";
+
+/// The reference configuration with `output_dbc`, absolute DBC paths and
+/// `[can.output_secoc]`, and the key file, in `dir`.
+fn secured_config(dir: &Path, output_dbc: &str) -> (PathBuf, PathBuf) {
+    let text = std::fs::read_to_string(root().join("config/inertiad.toml")).unwrap();
+    let dbc = root().join("dbc");
+    let text = text
+        .replace(
+            "output_dbc = \"../dbc/inertiad.dbc\"",
+            &format!("output_dbc = \"../dbc/{output_dbc}\""),
+        )
+        .replace("\"../dbc/", &format!("\"{}/", dbc.display()));
+    assert!(text.contains(output_dbc), "the output DBC line moved");
+    let config = dir.join("secured.toml");
+    std::fs::write(&config, format!("{text}\n[can.output_secoc]\n")).unwrap();
+    let key = dir.join("key");
+    std::fs::write(&key, KEY_HEX).unwrap();
+    (config, key)
+}
+
+fn ok(o: &std::process::Output, what: &str) {
+    assert!(
+        o.status.success(),
+        "{what}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Replay the drive with SecOC on; returns the broadcasts' log.
+fn signed_replay(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
+    let (config, key) = secured_config(dir, "inertiad_fd.dbc");
+    let out = dir.join("out.log");
+    let o = run(&[
+        "replay",
+        "--config",
+        config.to_str().unwrap(),
+        "--secoc-key",
+        key.to_str().unwrap(),
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+        DRIVE,
+    ]);
+    ok(&o, "replay");
+    (config, key, out)
+}
+
+#[test]
+fn every_signed_broadcast_verifies_under_an_independent_aes_cmac_with_the_documented_layout() {
+    let dir = temp_dir("output-secoc-cmac");
+    let (_, _, out) = signed_replay(&dir);
+    // The layout of the DBC's message comments: bytes 0-11 authentic, byte
+    // 12 the freshness value's last 8 bits, bytes 13-15 the CMAC's first
+    // 24 bits over data ID (the identifier, 2 bytes big endian), bytes
+    // 0-11 and the 48-bit freshness value: trip 1 (replay's default) above
+    // the update's number (the k-th group of 7 frames).
+    let script = r#"
+import sys
+from cryptography.hazmat.primitives.cmac import CMAC
+from cryptography.hazmat.primitives.ciphers import algorithms
+key = bytes.fromhex(sys.argv[2])
+frames = mismatches = 0
+for k, line in enumerate(open(sys.argv[1])):
+    ident, data = line.split()[2].split('##', 1)
+    ident, data = int(ident, 16), bytes.fromhex(data[1:])
+    assert len(data) == 16, line
+    update = k // 7
+    freshness = (1 << 32) | update
+    c = CMAC(algorithms.AES(key))
+    c.update(ident.to_bytes(2, 'big') + data[:12] + freshness.to_bytes(6, 'big'))
+    mac = c.finalize()
+    frames += 1
+    if data[12] != freshness & 0xFF or data[13:16] != mac[:3]:
+        mismatches += 1
+print(frames, mismatches)
+"#;
+    let said = python_script(script, &[out.to_str().unwrap(), KEY_HEX], "cryptography");
+    // 200 s at 10 Hz, 7 frames an update.
+    assert_eq!(said.trim(), "14000 0", "frames, mismatches");
+}
+
+/// `decode --json --secoc-key` over `log`: (verified, failed with their
+/// reasons) of the broadcasts.
+fn decode_verdicts(config: &Path, key: &Path, log: &Path) -> (usize, Vec<String>) {
+    let o = run(&[
+        "decode",
+        "--config",
+        config.to_str().unwrap(),
+        "--json",
+        "--secoc-key",
+        key.to_str().unwrap(),
+        "--dbc",
+        root().join("dbc/inertiad_fd.dbc").to_str().unwrap(),
+        log.to_str().unwrap(),
+    ]);
+    ok(&o, "decode");
+    let mut verified = 0;
+    let mut failed = Vec::new();
+    for line in String::from_utf8(o.stdout).unwrap().lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let s = &v["secoc"];
+        if s["verified"] == true {
+            verified += 1;
+        } else {
+            failed.push(format!("{} {}", v["id"], s["error"]));
+        }
+    }
+    (verified, failed)
+}
+
+#[test]
+fn decode_verifies_the_signed_broadcasts_and_refuses_a_tampered_and_a_replayed_frame() {
+    let dir = temp_dir("output-secoc-decode");
+    let (config, key, out) = signed_replay(&dir);
+    let (verified, failed) = decode_verdicts(&config, &key, &out);
+    assert_eq!((verified, failed.len()), (14_000, 0), "{failed:?}");
+    // Frame 10 (update 1's VIPE_Occupancy, 0x6A3) with one payload bit
+    // flipped, and update 2's first frame sent again after update 3's.
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines: Vec<String> = text.lines().take(28).map(str::to_owned).collect();
+    let flip = |line: &str| {
+        let (head, data) = line.rsplit_once("##").unwrap();
+        let mut bytes = data.to_owned();
+        // `1` (the flags), then byte 5's high digit.
+        let at = 1 + 2 * 5;
+        let d = u8::from_str_radix(&bytes[at..=at], 16).unwrap() ^ 0x8;
+        bytes.replace_range(at..=at, &format!("{d:X}"));
+        format!("{head}##{bytes}")
+    };
+    lines[10] = flip(&lines[10]);
+    let replayed = lines[14].clone();
+    lines.push(replayed);
+    let tampered = dir.join("tampered.log");
+    std::fs::write(&tampered, lines.join("\n") + "\n").unwrap();
+    let (verified, failed) = decode_verdicts(&config, &key, &tampered);
+    assert_eq!(verified, 27);
+    assert_eq!(failed, ["1699 \"mac\"", "1696 \"replayed\""]);
+}
+
+#[test]
+fn check_config_refuses_secoc_on_a_classic_output_dbc_and_names_the_fd_one() {
+    let dir = temp_dir("output-secoc-classic");
+    let (config, key) = secured_config(&dir, "inertiad.dbc");
+    let o = run(&[
+        "check-config",
+        "--config",
+        config.to_str().unwrap(),
+        "--secoc-key",
+        key.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(78), "{err}");
+    assert!(
+        err.contains("can.output_secoc")
+            && err.contains("VIPE_Mass is a classic CAN frame")
+            && err.contains("dbc/inertiad_fd.dbc"),
+        "{err}"
+    );
+    // The FD DBC passes, with the key, and says the broadcasts are secured.
+    let (config, key) = secured_config(&dir, "inertiad_fd.dbc");
+    let o = run(&[
+        "check-config",
+        "--config",
+        config.to_str().unwrap(),
+        "--secoc-key",
+        key.to_str().unwrap(),
+    ]);
+    ok(&o, "check-config");
+    assert!(
+        String::from_utf8_lossy(&o.stdout)
+            .contains("SecOC on the broadcasts (VIPE_*) with its key"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    // Without the key: refused, naming the key's place.
+    let o = run(&["check-config", "--config", config.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(78));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("can.output_secoc.key"));
+}
