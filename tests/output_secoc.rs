@@ -6,6 +6,10 @@
 //! refuses a tampered frame and a replayed one. A classic output DBC is
 //! refused by check-config.
 
+// Tests read and write their own files (clippy.toml keeps that out of the
+// core).
+#![allow(clippy::disallowed_methods)]
+
 use inertiad_testkit::{DRIVE, python_script, root, run, temp_dir};
 use std::path::{Path, PathBuf};
 
@@ -131,16 +135,13 @@ fn decode_verifies_the_signed_broadcasts_and_refuses_a_tampered_and_a_replayed_f
     // flipped, and update 2's first frame sent again after update 3's.
     let text = std::fs::read_to_string(&out).unwrap();
     let mut lines: Vec<String> = text.lines().take(28).map(str::to_owned).collect();
-    let flip = |line: &str| {
-        let (head, data) = line.rsplit_once("##").unwrap();
-        let mut bytes = data.to_owned();
-        // `1` (the flags), then byte 5's high digit.
-        let at = 1 + 2 * 5;
-        let d = u8::from_str_radix(&bytes[at..=at], 16).unwrap() ^ 0x8;
-        bytes.replace_range(at..=at, &format!("{d:X}"));
-        format!("{head}##{bytes}")
-    };
-    lines[10] = flip(&lines[10]);
+    let (head, data) = lines[10].rsplit_once("##").unwrap();
+    let mut bytes = data.to_owned();
+    // `1` (the flags), then byte 5's high digit.
+    let at = 1 + 2 * 5;
+    let d = u8::from_str_radix(&bytes[at..=at], 16).unwrap() ^ 0x8;
+    bytes.replace_range(at..=at, &format!("{d:X}"));
+    lines[10] = format!("{head}##{bytes}");
     let replayed = lines[14].clone();
     lines.push(replayed);
     let tampered = dir.join("tampered.log");

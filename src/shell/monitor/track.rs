@@ -361,10 +361,13 @@ impl Tracker {
                 if let Some(l) = &t.labels[k] {
                     labels.insert(s.name().to_string(), l.clone().into());
                 }
+                // The E2E header and SecOC's fields are not seats.
                 let header = matches!(
                     s.name(),
                     inertiad_gateway::protection::CRC_SIGNAL
                         | inertiad_gateway::protection::COUNTER_SIGNAL
+                        | inertiad_gateway::protection::SECOC_FRESHNESS_SIGNAL
+                        | inertiad_gateway::protection::SECOC_MAC_SIGNAL
                 );
                 if is_seats && !t.is_sigma[k] && !header {
                     seats.insert(s.name().to_string(), json);
@@ -485,12 +488,18 @@ impl Tracker {
             }
             out.push(head);
             for (k, s) in m.signals().iter().enumerate() {
-                // The E2E header is summed up in the message's line.
-                let header = t.profile.is_some()
+                // The E2E header is summed up in the message's line; SecOC's
+                // fields are no reading.
+                let header = (t.profile.is_some()
                     && matches!(
                         s.name(),
                         inertiad_gateway::protection::CRC_SIGNAL
                             | inertiad_gateway::protection::COUNTER_SIGNAL
+                    ))
+                    || matches!(
+                        s.name(),
+                        inertiad_gateway::protection::SECOC_FRESHNESS_SIGNAL
+                            | inertiad_gateway::protection::SECOC_MAC_SIGNAL
                     );
                 if t.is_sigma[k] || header {
                     continue;
