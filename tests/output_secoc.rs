@@ -2,8 +2,8 @@
 //! drive replayed with the reference configuration's inputs and the CAN FD
 //! output DBC, signed with a key; every `VIPE_*` frame checked by Python's
 //! `cryptography` AES-CMAC (an implementation no one here wrote) with the
-//! layout the DBC documents, and by `decode --json --secoc-key`, which
-//! refuses a tampered frame and a replayed one. A classic output DBC is
+//! layout the DBC documents, and by `decode --json --secoc-key` and
+//! `monitor --secoc-key`, which refuse a tampered frame and a replayed one. A classic output DBC is
 //! refused by check-config.
 
 // Tests read and write their own files (clippy.toml keeps that out of the
@@ -126,7 +126,7 @@ fn decode_verdicts(config: &Path, key: &Path, log: &Path) -> (usize, Vec<String>
 }
 
 #[test]
-fn decode_verifies_the_signed_broadcasts_and_refuses_a_tampered_and_a_replayed_frame() {
+fn decode_and_monitor_verify_the_signed_broadcasts_and_refuse_a_tampered_and_a_replayed_frame() {
     let dir = temp_dir("output-secoc-decode");
     let (config, key, out) = signed_replay(&dir);
     let (verified, failed) = decode_verdicts(&config, &key, &out);
@@ -149,6 +149,31 @@ fn decode_verifies_the_signed_broadcasts_and_refuses_a_tampered_and_a_replayed_f
     let (verified, failed) = decode_verdicts(&config, &key, &tampered);
     assert_eq!(verified, 27);
     assert_eq!(failed, ["1699 \"mac\"", "1696 \"replayed\""]);
+    // `monitor --secoc-key` counts the same per message: 4 updates, the
+    // tampered VIPE_Occupancy and the replayed VIPE_Mass refused.
+    let secoc_of = |log: &Path| {
+        let o = run(&[
+            "monitor",
+            "--config",
+            config.to_str().unwrap(),
+            "--json",
+            "--secoc-key",
+            key.to_str().unwrap(),
+            log.to_str().unwrap(),
+        ]);
+        ok(&o, "monitor");
+        let text = String::from_utf8(o.stdout).unwrap();
+        let last: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+        ["VIPE_Mass", "VIPE_Occupancy", "VIPE_Cog"].map(|m| {
+            let s = &last["messages"][m]["secoc"];
+            (
+                s["verified"].as_u64().unwrap(),
+                s["failed"].as_u64().unwrap(),
+            )
+        })
+    };
+    assert_eq!(secoc_of(&tampered), [(4, 1), (3, 1), (4, 0)]);
+    assert_eq!(secoc_of(&out), [(2000, 0); 3]);
 }
 
 #[test]

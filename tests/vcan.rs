@@ -2641,7 +2641,7 @@ fn guest_fd_config(dir: &Path) -> PathBuf {
 /// FD frames, candump captures both. Checked: the MTU; every FD input
 /// frame on the bus with its length and flags as the log has them (the
 /// kernel and can-utils keep BRS, and add FDF); every broadcast frame an
-/// 8-byte FD frame with BRS (`dbc/inertiad_fd.dbc`), on the 100 ms grid;
+/// 16-byte FD frame with BRS (`dbc/inertiad_fd.dbc`), on the 100 ms grid;
 /// candump's lines read by inertiad's log reader with their flags; the
 /// estimates those of `inertiad replay` of the captured frames within
 /// [`SAME_STAMPS`] and of the log within [`TOLERANCE`], VALID from replay's
@@ -2760,8 +2760,8 @@ fn daemon_on_vcan_reads_fd_inputs_and_broadcasts_fd_frames() {
     for f in &vipe {
         assert_eq!(
             (f.fd, f.data.len()),
-            (Some(CANFD_FDF | 1), 12),
-            "a VIPE frame that is not a 12-byte FD frame with BRS: {f:?}"
+            (Some(CANFD_FDF | 1), 16),
+            "a VIPE frame that is not a 16-byte FD frame with BRS: {f:?}"
         );
     }
     // inertiad's log reader on candump's own lines (`##5`, `##4`): every

@@ -280,6 +280,14 @@ enum Command {
         /// or `-` for standard input (default: can.output_interface).
         #[arg(value_name = "IFACE|LOG|-")]
         source: Option<String>,
+        /// The key of the broadcasts' SecOC (`[can.output_secoc]`; 16 bytes,
+        /// or 32 hex digits): verify each frame's authenticator.
+        #[arg(long, value_name = "FILE")]
+        secoc_key: Option<PathBuf>,
+        /// The daemon's trip counter of the broadcasts (its first start is
+        /// trip 1).
+        #[arg(long, value_name = "N", default_value_t = 1)]
+        secoc_trip: u16,
     },
 }
 
@@ -452,6 +460,8 @@ pub fn dispatch(cli: Cli) -> Result<(), ShellError> {
             json,
             format,
             source,
+            secoc_key,
+            secoc_trip,
         } => {
             let loaded = load::config_or_default(config.as_deref())?;
             monitor::run(
@@ -460,6 +470,8 @@ pub fn dispatch(cli: Cli) -> Result<(), ShellError> {
                     json,
                     format,
                     source,
+                    secoc_key,
+                    secoc_trip,
                 },
             )
         }

@@ -43,6 +43,10 @@ pub struct MonitorOptions {
     pub format: Option<LogFormat>,
     /// An interface, a log file or `-`; default `can.output_interface`.
     pub source: Option<String>,
+    /// The broadcasts' SecOC key file (`[can.output_secoc]`).
+    pub secoc_key: Option<PathBuf>,
+    /// Their trip counter.
+    pub secoc_trip: u16,
 }
 
 /// The terminal view is redrawn this often.
@@ -98,6 +102,23 @@ pub fn run(loaded: &LoadedConfig, opts: &MonitorOptions) -> Result<(), ShellErro
             "{db_name}: no {} messages to monitor",
             track::PREFIX
         )));
+    }
+    match (&opts.secoc_key, &loaded.config.can.output_secoc) {
+        (Some(path), Some(c)) => {
+            let key = load::read_secoc_key(path)
+                .map_err(|e| ShellError::Config(format!("can.output_secoc.key: {e}")))?;
+            tracker
+                .set_secoc(c, &key, opts.secoc_trip)
+                .map_err(|e| ShellError::Config(format!("can.output_secoc: {e}")))?;
+        }
+        (Some(_), None) => {
+            return Err(ShellError::Config(format!(
+                "{}: --secoc-key verifies the broadcasts of [can.output_secoc], which the \
+                 configuration does not have",
+                loaded.source_name()
+            )));
+        }
+        (None, _) => {}
     }
     let source = match opts.source.as_deref() {
         None => Source::Interface(loaded.config.can.output_interface.clone()),

@@ -13,10 +13,16 @@
 //! their occupied flags, `HeightState` the height's state and `FuelMass` the
 //! fuel's mass. Each message's E2E CRC is checked by the profile the output
 //! contract gives it (`inertiad_gateway::protection`); a frame whose CRC
-//! fails is counted and its values are not taken.
+//! fails is counted and its values are not taken. With the key of
+//! `[can.output_secoc]` ([`Tracker::set_secoc`]) each frame's SecOC
+//! authenticator is verified first, as a receiver does; a frame that fails
+//! is counted and not taken. The freshness of a trip starts at its first
+//! update: a capture that starts later does not verify (8 of its bits are
+//! sent).
 
 use crate::codec::{Database, LengthPolicy, Message, SignalValue, Value};
 use crate::frame::{CanFrame, FrameKind};
+use inertiad_can::e2e::secoc::{FreshnessState, SecOc};
 use inertiad_can::e2e::{CheckStatus, CounterState, Profile};
 use std::collections::VecDeque;
 use std::fmt::Write as _;
@@ -60,6 +66,12 @@ struct Track {
     crc_ok: u64,
     /// Frames whose E2E CRC did not match (their values are not taken).
     crc_errors: u64,
+    /// The SecOC receiver, with a key.
+    secoc: Option<(SecOc, FreshnessState)>,
+    /// Frames whose authenticator verified.
+    secoc_ok: u64,
+    /// Frames that failed SecOC (their values are not taken).
+    secoc_failed: u64,
 }
 
 /// The state of the broadcasts as far as seen.
@@ -115,6 +127,9 @@ impl Tracker {
                     authentic: inertiad_gateway::protection::authentic_len(m),
                     crc_ok: 0,
                     crc_errors: 0,
+                    secoc: None,
+                    secoc_ok: 0,
+                    secoc_failed: 0,
                 }
             })
             .collect();
@@ -195,6 +210,30 @@ impl Tracker {
         self.tracks.iter().position(|t| t.message == index)
     }
 
+    /// Verify the broadcasts' SecOC (`config`, `key`) from the first update
+    /// of trip `trip` on.
+    ///
+    /// # Errors
+    /// The output DBC does not fit `config` (a classic one, signals
+    /// elsewhere).
+    pub fn set_secoc(
+        &mut self,
+        config: &crate::config::SecOcOutputConfig,
+        key: &[u8; 16],
+        trip: u16,
+    ) -> Result<(), String> {
+        let layouts = crate::gateway::output_secoc::output_layouts(&self.db, config)?;
+        let first = crate::config::SecOcOutputConfig::freshness(trip, 0);
+        for t in &mut self.tracks {
+            let id = self.db.messages()[t.message].id();
+            if let Some((_, layout)) = layouts.iter().find(|(i, _)| *i == id) {
+                let s = SecOc::new(*layout, key).map_err(|e| e.to_string())?;
+                t.secoc = Some((s, FreshnessState::expecting(first)));
+            }
+        }
+        Ok(())
+    }
+
     /// Takes in one frame seen at `t_ns`; a tracked message counts as
     /// received in the current cycle.
     pub fn frame(&mut self, t_ns: u64, frame: &CanFrame) -> FrameResult {
@@ -226,6 +265,13 @@ impl Tracker {
             .is_some_and(|&t| t + RATE_WINDOW_NS < t_ns)
         {
             track.recent.pop_front();
+        }
+        if let Some((s, state)) = track.secoc.as_mut() {
+            if s.verify(frame.data(), state).is_err() {
+                track.secoc_failed += 1;
+                return FrameResult::Bad;
+            }
+            track.secoc_ok += 1;
         }
         if let Some(profile) = track.profile {
             // The counter is judged below, over every frame: only the CRC here.
@@ -404,6 +450,16 @@ impl Tracker {
                     })),
                 }),
             );
+            if t.secoc.is_some()
+                && let Some(o) = messages
+                    .get_mut(m.name())
+                    .and_then(serde_json::Value::as_object_mut)
+            {
+                o.insert(
+                    "secoc".into(),
+                    serde_json::json!({"verified": t.secoc_ok, "failed": t.secoc_failed}),
+                );
+            }
         }
         serde_json::json!({
             "t": self.latest_ns.map(|t| t as f64 * 1e-9),
