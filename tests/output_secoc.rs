@@ -43,8 +43,9 @@ fn ok(o: &std::process::Output, what: &str) {
     );
 }
 
-/// Replay the drive with SecOC on; returns the broadcasts' log.
-fn signed_replay(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
+/// Replay the drive with SecOC on in trip `trip`; returns the
+/// configuration, the key and the broadcasts' log.
+fn signed_replay(dir: &Path, trip: u16) -> (PathBuf, PathBuf, PathBuf) {
     let (config, key) = secured_config(dir, "inertiad_fd.dbc");
     let out = dir.join("out.log");
     let o = run(&[
@@ -53,6 +54,8 @@ fn signed_replay(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
         config.to_str().unwrap(),
         "--secoc-key",
         key.to_str().unwrap(),
+        "--secoc-trip",
+        &trip.to_string(),
         "-q",
         "-o",
         out.to_str().unwrap(),
@@ -65,24 +68,26 @@ fn signed_replay(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
 #[test]
 fn every_signed_broadcast_verifies_under_an_independent_aes_cmac_with_the_documented_layout() {
     let dir = temp_dir("output-secoc-cmac");
-    let (_, _, out) = signed_replay(&dir);
+    // Trip 7: the trip counter the daemon keeps, handed in as replay's.
+    let (_, _, out) = signed_replay(&dir, 7);
     // The layout of the DBC's message comments: bytes 0-11 authentic, byte
     // 12 the freshness value's last 8 bits, bytes 13-15 the CMAC's first
     // 24 bits over data ID (the identifier, 2 bytes big endian), bytes
-    // 0-11 and the 48-bit freshness value: trip 1 (replay's default) above
-    // the update's number (the k-th group of 7 frames).
+    // 0-11 and the 48-bit freshness value: the trip above the update's
+    // number (the k-th group of 7 frames).
     let script = r#"
 import sys
 from cryptography.hazmat.primitives.cmac import CMAC
 from cryptography.hazmat.primitives.ciphers import algorithms
 key = bytes.fromhex(sys.argv[2])
+trip = int(sys.argv[3])
 frames = mismatches = 0
 for k, line in enumerate(open(sys.argv[1])):
     ident, data = line.split()[2].split('##', 1)
     ident, data = int(ident, 16), bytes.fromhex(data[1:])
     assert len(data) == 16, line
     update = k // 7
-    freshness = (1 << 32) | update
+    freshness = (trip << 32) | update
     c = CMAC(algorithms.AES(key))
     c.update(ident.to_bytes(2, 'big') + data[:12] + freshness.to_bytes(6, 'big'))
     mac = c.finalize()
@@ -91,7 +96,11 @@ for k, line in enumerate(open(sys.argv[1])):
         mismatches += 1
 print(frames, mismatches)
 "#;
-    let said = python_script(script, &[out.to_str().unwrap(), KEY_HEX], "cryptography");
+    let said = python_script(
+        script,
+        &[out.to_str().unwrap(), KEY_HEX, "7"],
+        "cryptography",
+    );
     // 200 s at 10 Hz, 7 frames an update.
     assert_eq!(said.trim(), "14000 0", "frames, mismatches");
 }
@@ -128,7 +137,7 @@ fn decode_verdicts(config: &Path, key: &Path, log: &Path) -> (usize, Vec<String>
 #[test]
 fn decode_and_monitor_verify_the_signed_broadcasts_and_refuse_a_tampered_and_a_replayed_frame() {
     let dir = temp_dir("output-secoc-decode");
-    let (config, key, out) = signed_replay(&dir);
+    let (config, key, out) = signed_replay(&dir, 1);
     let (verified, failed) = decode_verdicts(&config, &key, &out);
     assert_eq!((verified, failed.len()), (14_000, 0), "{failed:?}");
     // Frame 10 (update 1's VIPE_Occupancy, 0x6A3) with one payload bit
