@@ -2640,8 +2640,8 @@ fn guest_fd_config(dir: &Path) -> PathBuf {
 /// onto vcan0 at MTU 72, the daemon reads them and broadcasts `VIPE_*` as
 /// FD frames, candump captures both. Checked: the MTU; every FD input
 /// frame on the bus with its length and flags as the log has them (the
-/// kernel and can-utils keep BRS, and add FDF); every broadcast frame an
-/// 16-byte FD frame with BRS (`dbc/inertiad_fd.dbc`), on the 100 ms grid;
+/// kernel and can-utils keep BRS, and add FDF); every broadcast frame
+/// a 16-byte FD frame with BRS (`dbc/inertiad_fd.dbc`), on the 100 ms grid;
 /// candump's lines read by inertiad's log reader with their flags; the
 /// estimates those of `inertiad replay` of the captured frames within
 /// [`SAME_STAMPS`] and of the log within [`TOLERANCE`], VALID from replay's
@@ -3357,4 +3357,146 @@ fn daemon_on_vcan_with_secoc_accepts_no_forged_or_replayed_frame() {
         worst2.1 * 1e3,
         worst2.2
     );
+}
+
+/// SecOC on the broadcasts from the daemon (`[can.output_secoc]` in the FD
+/// configuration, the key a systemd credential): canplayer plays 5 s of
+/// scenario D's FD frames twice, the daemon restarted between the runs on
+/// the same state directory. Checked: `secoc-trip.json` says 1, then 2;
+/// every `VIPE_*` frame candump captured is a 16-byte FD frame whose
+/// bytes 12-15 Python's `cryptography` AES-CMAC verifies with the
+/// documented layout (docs/e2e.md) in that run's trip, the k-th update of
+/// a run carrying freshness trip·2^32 + k; 0 mismatches in either run,
+/// and none of run 1's frames verifies in trip 2 (a restart never repeats
+/// a freshness value).
+#[test]
+fn daemon_on_vcan_signs_its_fd_broadcasts_with_the_persisted_trip() {
+    const KEY_HEX: &str = "2b7e151628aed2a6abf7158809cf4f3c";
+    let dir = tmp_dir("daemon-fd-secoc");
+    let full = dir.join("fd-full.log");
+    let sim = Command::new(env!("CARGO_BIN_EXE_inertiad"))
+        .arg("simulate")
+        .arg("--config")
+        .arg(root().join("config/inertiad-fd.toml"))
+        .arg("--scenario")
+        .arg(root().join("tests/scenarios/d_three_adults_210kg.toml"))
+        .arg("-o")
+        .arg(&full)
+        .output()
+        .unwrap();
+    assert!(
+        sim.status.success(),
+        "simulate: {}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let text = fs::read_to_string(&full).unwrap();
+    let all = parse_log(&text);
+    let t0 = all[0].t_us;
+    let cut: String = text
+        .lines()
+        .zip(&all)
+        .filter(|(_, f)| f.t_us - t0 < 5_000_000)
+        .map(|(l, _)| format!("{l}\n"))
+        .collect();
+    let drive = dir.join("drive-fd.log");
+    fs::write(&drive, &cut).unwrap();
+    let config = guest_fd_config(&dir);
+    let mut text = fs::read_to_string(&config).unwrap();
+    text.push_str("\n[can.output_secoc]\n");
+    fs::write(&config, text).unwrap();
+    let key = dir.join("secoc-key");
+    fs::write(&key, KEY_HEX).unwrap();
+
+    let result = VcanRun::new("daemon-fd-secoc", "daemon-fd-secoc.sh")
+        .bin("inertiad", Path::new(env!("CARGO_BIN_EXE_inertiad")))
+        .input("inertiad.toml", &config)
+        .input("secoc-key", &key)
+        .input(
+            "reference_vehicle_fd.dbc",
+            &root().join("dbc/reference_vehicle_fd.dbc"),
+        )
+        .input("inertiad_fd.dbc", &root().join("dbc/inertiad_fd.dbc"))
+        .input("drive-fd.log", &drive)
+        .arg("--script-timeout")
+        .arg("90")
+        .run();
+
+    let script = r#"
+import sys
+from cryptography.hazmat.primitives.cmac import CMAC
+from cryptography.hazmat.primitives.ciphers import algorithms
+key = bytes.fromhex(sys.argv[1])
+for run, trip in [(1, 1), (2, 2), (1, 2)]:
+    frames = mismatches = 0
+    for k, line in enumerate(open(sys.argv[1 + run])):
+        ident, data = line.split()
+        ident, data = int(ident, 16), bytes.fromhex(data)
+        fv = (trip << 32) | (k // 7)
+        c = CMAC(algorithms.AES(key))
+        c.update(ident.to_bytes(2, 'big') + data[:12] + fv.to_bytes(6, 'big'))
+        frames += 1
+        if len(data) != 16 or data[12] != fv & 0xFF or data[13:16] != c.finalize()[:3]:
+            mismatches += 1
+    print(frames, mismatches)
+"#;
+    let mut lists = Vec::new();
+    for run in 1..=2 {
+        let log = result.file(&format!("daemon{run}.log"));
+        assert_eq!(
+            result.file(&format!("status{run}")).trim(),
+            "0",
+            "run {run}: exit status; log:\n{log}"
+        );
+        let trip: serde_json::Value =
+            serde_json::from_str(&result.file(&format!("trip{run}.json"))).unwrap();
+        assert_eq!(trip["trip_counter"], run, "run {run}: {trip}");
+        let cap = parse_log(&result.file(&format!("capture{run}.log")));
+        let vipe: String = cap
+            .iter()
+            .filter(|f| !f.extended && VIPE_IDS.contains(&f.id))
+            .map(|f| {
+                let hex: String = f.data.iter().map(|b| format!("{b:02X}")).collect();
+                format!("{:X} {hex}\n", f.id)
+            })
+            .collect();
+        // Whole updates from the first one on (the capture starts first).
+        let first = cap.iter().find(|f| VIPE_IDS.contains(&f.id)).unwrap();
+        assert_eq!(
+            first.id, VIPE_IDS[0],
+            "run {run}: the first broadcast frame"
+        );
+        let path = dir.join(format!("vipe{run}.txt"));
+        fs::write(&path, vipe).unwrap();
+        lists.push(path);
+    }
+    let said = inertiad_testkit::python_script(
+        script,
+        &[
+            KEY_HEX,
+            lists[0].to_str().unwrap(),
+            lists[1].to_str().unwrap(),
+        ],
+        "cryptography",
+    );
+    let counts: Vec<(u64, u64)> = said
+        .lines()
+        .map(|l| {
+            let (a, b) = l.split_once(' ').unwrap();
+            (a.parse().unwrap(), b.parse().unwrap())
+        })
+        .collect();
+    println!(
+        "SecOC broadcasts (frames, mismatches): trip 1 {:?}, trip 2 {:?}, run 1 in trip 2 {:?}",
+        counts[0], counts[1], counts[2]
+    );
+    // 5 s at 10 Hz, 7 frames an update: about 350 a run.
+    for (run, &(frames, mismatches)) in counts[..2].iter().enumerate() {
+        assert!(
+            frames >= 300 && frames % 7 == 0,
+            "run {}: {frames} frames",
+            run + 1
+        );
+        assert_eq!(mismatches, 0, "run {}", run + 1);
+    }
+    assert_eq!(counts[2].1, counts[2].0, "run 1's frames verify in trip 2");
 }
