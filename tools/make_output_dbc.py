@@ -11,8 +11,9 @@ CRC-16 in bytes 0-1 (little endian) and the 8-bit counter in byte 2, the same
 data 12 bits later (from bit 24 on), in a 16-byte frame: E2E covers bytes
 0-11, bytes 12-15 hold SecOC's freshness and authenticator (0 when it is
 off; docs/e2e.md). Data IDs follow from the message's identifier: Profile
-2's list for the counter value c is 16 * (ID mod 16) + c, Profile 5's data ID is the identifier itself
-(crates/gateway/src/mapping.rs, `output_profile`).
+2's list for the counter value c is 16 * (ID mod 16) + c, Profile 5's data
+ID is the identifier itself (crates/gateway/src/protection.rs,
+`output_profile`).
 
 Usage: python3 tools/make_output_dbc.py   (writes the three files)
 Check: python3 tools/check_dbc.py dbc/inertiad.dbc dbc/inertiad_fd.dbc dbc/mpv7_inertiad.dbc
