@@ -153,3 +153,92 @@ impl OutputSecOc {
         broadcast.failed += (before - broadcast.frames.len()) as u64;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inertiad_can::e2e::secoc::FreshnessState;
+    use inertiad_can::frame::FrameKind;
+
+    fn fd() -> Database {
+        Database::from_dbc_str(&inertiad_testkit::output_fd_dbc_text(), "inertiad_fd.dbc").unwrap()
+    }
+
+    /// The configuration's defaults (crates/config/src/secoc.rs).
+    fn defaults() -> SecOcOutputConfig {
+        SecOcOutputConfig {
+            freshness_tx_bits: 8,
+            mac_bits: 24,
+            data_id_base: 0,
+            key: "inertiad-secoc-key".into(),
+        }
+    }
+
+    #[test]
+    fn the_fd_dbc_fits_the_default_layout_and_a_classic_one_is_refused_by_name() {
+        let layouts = output_layouts(&fd(), &defaults()).unwrap();
+        assert_eq!(layouts.len(), 7);
+        for (id, c) in &layouts {
+            // 12 authentic bytes, 8 + 24 bits: the 16-byte frame; the data
+            // ID the identifier.
+            assert_eq!(
+                (c.payload_len, c.secured_len(), u32::from(c.data_id)),
+                (12, 16, *id)
+            );
+        }
+        let classic =
+            Database::from_dbc_str(&inertiad_testkit::output_dbc_text(), "inertiad.dbc").unwrap();
+        let e = output_layouts(&classic, &defaults()).unwrap_err();
+        assert!(e.contains("VIPE_Mass is a classic CAN frame"), "{e}");
+    }
+
+    #[test]
+    fn a_layout_the_dbc_does_not_describe_is_refused_naming_the_signal() {
+        let mut narrow = defaults();
+        narrow.mac_bits = 16;
+        let e = output_layouts(&fd(), &narrow).unwrap_err();
+        assert!(e.contains("signal `SecOcMac` must be 111|16@0+"), "{e}");
+        let mut wide = defaults();
+        wide.freshness_tx_bits = 16;
+        wide.mac_bits = 24;
+        // 12 + (16 + 24) / 8 = 17 bytes: more than the frame.
+        let e = output_layouts(&fd(), &wide).unwrap_err();
+        assert!(e.contains("need 17 bytes, the frame has 16"), "{e}");
+    }
+
+    #[test]
+    fn signed_frames_verify_at_the_trips_freshness_and_a_stranger_is_dropped_and_counted() {
+        let db = fd();
+        let key = [7u8; 16];
+        let sender = OutputSecOc::new(&db, &defaults(), &key, 3).unwrap();
+        let kind = FrameKind::Fd {
+            brs: true,
+            esi: false,
+        };
+        let mut data = [0u8; 16];
+        data[3] = 0x42;
+        let mut b = Broadcast {
+            frames: vec![
+                CanFrame::new(0x6A0, false, &data, kind).unwrap(),
+                CanFrame::new(0x123, false, &data, kind).unwrap(),
+            ],
+            ..Broadcast::default()
+        };
+        sender.sign(&mut b, 5);
+        assert_eq!((b.frames.len(), b.failed), (1, 1));
+        let signed = b.frames[0].data();
+        // The authentic PDU untouched, the truncated freshness the
+        // update's last 8 bits.
+        assert_eq!((&signed[..12], signed[12]), (&data[..12], 5));
+        let layout = output_layouts(&db, &defaults()).unwrap()[0].1;
+        let receiver = SecOc::new(layout, &key).unwrap();
+        let mut state = FreshnessState::expecting(SecOcOutputConfig::freshness(3, 0));
+        assert_eq!(
+            receiver.verify(signed, &mut state).unwrap().freshness,
+            (3 << 32) | 5
+        );
+        // In trip 4 the same frame does not verify.
+        let mut later = FreshnessState::expecting(SecOcOutputConfig::freshness(4, 0));
+        assert!(receiver.verify(signed, &mut later).is_err());
+    }
+}
