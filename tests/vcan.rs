@@ -2634,21 +2634,10 @@ fn guest_fd_config(dir: &Path) -> PathBuf {
     path
 }
 
-/// CAN FD end to end on real SocketCAN: canplayer plays scenario D's first
-/// 20 s as FD frames (simulated through `config/inertiad-fd.toml`, with a
-/// lead-in `VEH_StatusFD` frame 5 ms ahead as [`with_lead_in`] explains)
-/// onto vcan0 at MTU 72, the daemon reads them and broadcasts `VIPE_*` as
-/// FD frames, candump captures both. Checked: the MTU; every FD input
-/// frame on the bus with its length and flags as the log has them (the
-/// kernel and can-utils keep BRS, and add FDF); every broadcast frame
-/// a 16-byte FD frame with BRS (`dbc/inertiad_fd.dbc`), on the 100 ms grid;
-/// candump's lines read by inertiad's log reader with their flags; the
-/// estimates those of `inertiad replay` of the captured frames within
-/// [`SAME_STAMPS`] and of the log within [`TOLERANCE`], VALID from replay's
-/// convergence; every frame read and decoded (the daemon's statistics).
-#[test]
-fn daemon_on_vcan_reads_fd_inputs_and_broadcasts_fd_frames() {
-    let dir = tmp_dir("daemon-fd");
+/// The first `seconds` of configuration D simulated with the FD
+/// configuration (`dir/fd-full.log`), as candump lines, and the first
+/// frame's stamp (µs).
+fn fd_drive_lines(dir: &Path, seconds: u64) -> (String, u64) {
     let full = dir.join("fd-full.log");
     let sim = Command::new(env!("CARGO_BIN_EXE_inertiad"))
         .arg("simulate")
@@ -2668,12 +2657,31 @@ fn daemon_on_vcan_reads_fd_inputs_and_broadcasts_fd_frames() {
     let text = fs::read_to_string(&full).unwrap();
     let all = parse_log(&text);
     let t0 = all[0].t_us;
-    let cut: String = text
+    let cut = text
         .lines()
         .zip(&all)
-        .filter(|(_, f)| f.t_us - t0 < 20_000_000)
+        .filter(|(_, f)| f.t_us - t0 < seconds * 1_000_000)
         .map(|(l, _)| format!("{l}\n"))
         .collect();
+    (cut, t0)
+}
+
+/// CAN FD end to end on real SocketCAN: canplayer plays scenario D's first
+/// 20 s as FD frames (simulated through `config/inertiad-fd.toml`, with a
+/// lead-in `VEH_StatusFD` frame 5 ms ahead as [`with_lead_in`] explains)
+/// onto vcan0 at MTU 72, the daemon reads them and broadcasts `VIPE_*` as
+/// FD frames, candump captures both. Checked: the MTU; every FD input
+/// frame on the bus with its length and flags as the log has them (the
+/// kernel and can-utils keep BRS, and add FDF); every broadcast frame
+/// a 16-byte FD frame with BRS (`dbc/inertiad_fd.dbc`), on the 100 ms grid;
+/// candump's lines read by inertiad's log reader with their flags; the
+/// estimates those of `inertiad replay` of the captured frames within
+/// [`SAME_STAMPS`] and of the log within [`TOLERANCE`], VALID from replay's
+/// convergence; every frame read and decoded (the daemon's statistics).
+#[test]
+fn daemon_on_vcan_reads_fd_inputs_and_broadcasts_fd_frames() {
+    let dir = tmp_dir("daemon-fd");
+    let (cut, t0) = fd_drive_lines(&dir, 20);
     // The lead-in: a copy of the first VEH_StatusFD frame 5 ms ahead.
     let status = cut.lines().find(|l| l.contains(" 310##")).unwrap();
     let t = t0 - 5_000;
@@ -2698,7 +2706,7 @@ fn daemon_on_vcan_reads_fd_inputs_and_broadcasts_fd_frames() {
     // For the classic-only run: the drive's first ten VEH_StatusFD frames
     // (8 bytes, E2E Profile 5 in their first three) as classic frames, for
     // cansend.
-    let classic_status: String = all
+    let classic_status: String = parse_log(&cut)
         .iter()
         .filter(|f| f.id == 0x310)
         .take(10)
@@ -3373,31 +3381,7 @@ fn daemon_on_vcan_with_secoc_accepts_no_forged_or_replayed_frame() {
 fn daemon_on_vcan_signs_its_fd_broadcasts_with_the_persisted_trip() {
     const KEY_HEX: &str = "2b7e151628aed2a6abf7158809cf4f3c";
     let dir = tmp_dir("daemon-fd-secoc");
-    let full = dir.join("fd-full.log");
-    let sim = Command::new(env!("CARGO_BIN_EXE_inertiad"))
-        .arg("simulate")
-        .arg("--config")
-        .arg(root().join("config/inertiad-fd.toml"))
-        .arg("--scenario")
-        .arg(root().join("tests/scenarios/d_three_adults_210kg.toml"))
-        .arg("-o")
-        .arg(&full)
-        .output()
-        .unwrap();
-    assert!(
-        sim.status.success(),
-        "simulate: {}",
-        String::from_utf8_lossy(&sim.stderr)
-    );
-    let text = fs::read_to_string(&full).unwrap();
-    let all = parse_log(&text);
-    let t0 = all[0].t_us;
-    let cut: String = text
-        .lines()
-        .zip(&all)
-        .filter(|(_, f)| f.t_us - t0 < 5_000_000)
-        .map(|(l, _)| format!("{l}\n"))
-        .collect();
+    let (cut, _) = fd_drive_lines(&dir, 5);
     let drive = dir.join("drive-fd.log");
     fs::write(&drive, &cut).unwrap();
     let config = guest_fd_config(&dir);

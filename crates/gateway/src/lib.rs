@@ -456,7 +456,8 @@ impl Gateway {
         }
         let output_secoc_config = config.can.output_secoc.clone();
         if let Some(c) = &output_secoc_config {
-            output_secoc::output_layouts(outputs.database(), c).map_err(GatewayError::OutputSecOc)?;
+            output_secoc::output_layouts(outputs.database(), c)
+                .map_err(GatewayError::OutputSecOc)?;
         }
         Ok(Self {
             inputs,
