@@ -3,8 +3,9 @@
 //! output DBC, signed with a key; every `VIPE_*` frame checked by Python's
 //! `cryptography` AES-CMAC (an implementation no one here wrote) with the
 //! layout the DBC documents, and by `decode --json --secoc-key` and
-//! `monitor --secoc-key`, which refuse a tampered frame and a replayed one. A classic output DBC is
-//! refused by check-config.
+//! `monitor --secoc-key`, which refuse a tampered frame and a replayed one.
+//! On the classic output DBC each frame is followed by its cryptographic
+//! PDU, checked the same way.
 
 // Tests read and write their own files (clippy.toml keeps that out of the
 // core).
@@ -46,7 +47,11 @@ fn ok(o: &std::process::Output, what: &str) {
 /// Replay the drive with SecOC on in trip `trip`; returns the
 /// configuration, the key and the broadcasts' log.
 fn signed_replay(dir: &Path, trip: u16) -> (PathBuf, PathBuf, PathBuf) {
-    let (config, key) = secured_config(dir, "inertiad_fd.dbc");
+    signed_replay_with(dir, trip, "inertiad_fd.dbc")
+}
+
+fn signed_replay_with(dir: &Path, trip: u16, dbc: &str) -> (PathBuf, PathBuf, PathBuf) {
+    let (config, key) = secured_config(dir, dbc);
     let out = dir.join("out.log");
     let o = run(&[
         "replay",
@@ -108,6 +113,10 @@ print(frames, mismatches)
 /// `decode --json --secoc-key` over `log`: (verified, failed with their
 /// reasons) of the broadcasts.
 fn decode_verdicts(config: &Path, key: &Path, log: &Path) -> (usize, Vec<String>) {
+    decode_verdicts_with(config, key, log, "inertiad_fd.dbc")
+}
+
+fn decode_verdicts_with(config: &Path, key: &Path, log: &Path, dbc: &str) -> (usize, Vec<String>) {
     let o = run(&[
         "decode",
         "--config",
@@ -116,7 +125,7 @@ fn decode_verdicts(config: &Path, key: &Path, log: &Path) -> (usize, Vec<String>
         "--secoc-key",
         key.to_str().unwrap(),
         "--dbc",
-        root().join("dbc/inertiad_fd.dbc").to_str().unwrap(),
+        root().join("dbc").join(dbc).to_str().unwrap(),
         log.to_str().unwrap(),
     ]);
     ok(&o, "decode");
@@ -125,6 +134,9 @@ fn decode_verdicts(config: &Path, key: &Path, log: &Path) -> (usize, Vec<String>
     for line in String::from_utf8(o.stdout).unwrap().lines() {
         let v: serde_json::Value = serde_json::from_str(line).unwrap();
         let s = &v["secoc"];
+        if s.is_null() {
+            continue;
+        }
         if s["verified"] == true {
             verified += 1;
         } else {
@@ -186,7 +198,60 @@ fn decode_and_monitor_verify_the_signed_broadcasts_and_refuse_a_tampered_and_a_r
 }
 
 #[test]
-fn check_config_refuses_secoc_on_a_classic_output_dbc_and_names_the_fd_one() {
+fn every_classic_broadcast_and_its_cryptographic_pdu_verify_under_an_independent_aes_cmac() {
+    let dir = temp_dir("output-secoc-classic-cmac");
+    let (config, key, out) = signed_replay_with(&dir, 1, "inertiad.dbc");
+    // docs/e2e.md's classic layout: each 8-byte VIPE frame unchanged, then
+    // on its identifier + 0x10 byte 0 the identifier's low byte, byte 1
+    // the freshness value's last 8 bits, bytes 2-4 the CMAC's first 24
+    // bits over data ID (2 bytes), the 8 authentic bytes and the 48-bit
+    // freshness value, bytes 5-7 zero.
+    let script = r#"
+import sys
+from cryptography.hazmat.primitives.cmac import CMAC
+from cryptography.hazmat.primitives.ciphers import algorithms
+key = bytes.fromhex(sys.argv[2])
+trip = int(sys.argv[3])
+frames = [l.split('#', 1) for l in open(sys.argv[1]).read().split() if '#' in l]
+pairs = mismatches = 0
+for k in range(0, len(frames), 2):
+    (ai, ad), (ci, cd) = frames[k], frames[k + 1]
+    ai, ci, ad, cd = int(ai, 16), int(ci, 16), bytes.fromhex(ad), bytes.fromhex(cd)
+    assert len(ad) == 8 and len(cd) == 8 and ci == ai + 0x10, (ai, ci)
+    update = k // 14
+    freshness = (trip << 32) | update
+    c = CMAC(algorithms.AES(key))
+    c.update(ai.to_bytes(2, 'big') + ad + freshness.to_bytes(6, 'big'))
+    mac = c.finalize()
+    pairs += 1
+    if cd != bytes([ai & 0xFF, freshness & 0xFF]) + mac[:3] + bytes(3):
+        mismatches += 1
+print(pairs, mismatches)
+"#;
+    let said = python_script(
+        script,
+        &[out.to_str().unwrap(), KEY_HEX, "1"],
+        "cryptography",
+    );
+    // 200 s at 10 Hz, 7 pairs an update.
+    assert_eq!(said.trim(), "14000 0", "pairs, mismatches");
+    let (verified, failed) = decode_verdicts_with(&config, &key, &out, "inertiad.dbc");
+    assert_eq!((verified, failed.len()), (14_000, 0), "{failed:?}");
+    // Update 0's VIPE_Cog (line 2) with one authentic bit flipped: its
+    // cryptographic PDU (0x6B1, line 3) refused, the others verify.
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines: Vec<String> = text.lines().take(28).map(str::to_owned).collect();
+    let (head, data) = lines[2].rsplit_once('#').unwrap();
+    let d = u8::from_str_radix(&data[9..10], 16).unwrap() ^ 0x1;
+    lines[2] = format!("{head}#{}{d:X}{}", &data[..9], &data[10..]);
+    let tampered = dir.join("tampered.log");
+    std::fs::write(&tampered, lines.join("\n") + "\n").unwrap();
+    let (verified, failed) = decode_verdicts_with(&config, &key, &tampered, "inertiad.dbc");
+    assert_eq!((verified, failed), (13, vec!["1713 \"mac\"".to_owned()]));
+}
+
+#[test]
+fn check_config_accepts_secoc_on_a_classic_output_dbc_and_refuses_a_clashing_companion_id() {
     let dir = temp_dir("output-secoc-classic");
     let (config, key) = secured_config(&dir, "inertiad.dbc");
     let o = run(&[
@@ -196,12 +261,30 @@ fn check_config_refuses_secoc_on_a_classic_output_dbc_and_names_the_fd_one() {
         "--secoc-key",
         key.to_str().unwrap(),
     ]);
+    ok(&o, "check-config classic");
+    assert!(
+        String::from_utf8_lossy(&o.stdout)
+            .contains("inertiad.dbc with SecOC cryptographic PDUs on ID + 0x10; diagnostics")
+            && String::from_utf8_lossy(&o.stdout)
+                .contains("SecOC on the broadcasts (VIPE_*) with its key"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    // 0x6A0 + 0x118 = 0x7B8, the UDS responses' identifier.
+    let text = std::fs::read_to_string(&config).unwrap();
+    let clash = dir.join("clash.toml");
+    std::fs::write(&clash, format!("{text}crypto_id_offset = 0x118\n")).unwrap();
+    let o = run(&[
+        "check-config",
+        "--config",
+        clash.to_str().unwrap(),
+        "--secoc-key",
+        key.to_str().unwrap(),
+    ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(78), "{err}");
     assert!(
-        err.contains("can.output_secoc")
-            && err.contains("VIPE_Mass is a classic CAN frame")
-            && err.contains("dbc/inertiad_fd.dbc"),
+        err.contains("can.output_secoc") && err.contains("diagnostics.physical_response_id"),
         "{err}"
     );
     // The FD DBC passes, with the key, and says the broadcasts are secured.

@@ -55,10 +55,22 @@ pub fn run(
 pub fn check(loaded: &LoadedConfig, dbc_dir: Option<&Path>) -> Result<String, ShellError> {
     let source = loaded.source_name();
     let (input_db, output_db) = load::dbcs_in(loaded, dbc_dir)?;
-    let (input_name, output_name) = (
+    let (input_name, mut output_name) = (
         input_db.source_name().to_owned(),
         output_db.source_name().to_owned(),
     );
+    // On classic frames SecOC adds the cryptographic PDUs' identifiers.
+    if let Some(c) = &loaded.config.can.output_secoc
+        && output_db
+            .messages()
+            .iter()
+            .any(|m| m.name().starts_with("VIPE_") && !m.is_fd())
+    {
+        output_name = format!(
+            "{output_name} with SecOC cryptographic PDUs on ID + {:#x}",
+            c.crypto_id_offset
+        );
+    }
     load::gateway(&loaded.config, &source, input_db, output_db)?;
     Ok(format!(
         "{source}: ok ({}; inputs {input_name}, outputs {output_name}; {})\n",

@@ -317,6 +317,13 @@ pub struct SecOcOutputConfig {
     /// data ID; default 0: the identifier.
     #[serde(default)]
     pub data_id_base: u16,
+    /// On a classic output DBC (whose 8-byte frames are full): added to
+    /// each message's identifier to make the identifier of its
+    /// cryptographic PDU, the 8-byte frame sent right after it with the
+    /// identifier's low byte (AUTOSAR's message link), the freshness bits
+    /// and the MAC bits; default 0x10 (0x6A0 → 0x6B0). Unused on CAN FD.
+    #[serde(default = "default_crypto_id_offset")]
+    pub crypto_id_offset: u32,
     /// The credential the 128-bit key is read from (its name, never the
     /// key).
     #[serde(default = "default_key")]
@@ -329,6 +336,10 @@ fn default_output_freshness_tx_bits() -> u32 {
 
 fn default_output_mac_bits() -> u32 {
     24
+}
+
+fn default_crypto_id_offset() -> u32 {
+    0x10
 }
 
 impl SecOcOutputConfig {
@@ -385,6 +396,15 @@ impl SecOcOutputConfig {
         }
         if !(1..=128).contains(&self.mac_bits) {
             return Err(("mac_bits", format!("{}: 1 to 128 bits", self.mac_bits)));
+        }
+        if self.crypto_id_offset == 0 || self.crypto_id_offset > 0x7FF {
+            return Err((
+                "crypto_id_offset",
+                format!(
+                    "{:#x}: 1 to 0x7ff (a standard identifier's range)",
+                    self.crypto_id_offset
+                ),
+            ));
         }
         SecOcInputConfig {
             key: self.key.clone(),
@@ -509,6 +529,9 @@ mod tests {
         assert_eq!(refused(|o| o.freshness_tx_bits = 0), "freshness_tx_bits");
         assert_eq!(refused(|o| o.freshness_tx_bits = 49), "freshness_tx_bits");
         assert_eq!(refused(|o| o.mac_bits = 129), "mac_bits");
+        assert_eq!(refused(|o| o.crypto_id_offset = 0), "crypto_id_offset");
+        assert_eq!(refused(|o| o.crypto_id_offset = 0x800), "crypto_id_offset");
+        assert_eq!(c.crypto_id_offset, 0x10);
         assert_eq!(refused(|o| o.key = "../k".into()), "key");
         assert_eq!(c.check(), Ok(()));
     }

@@ -456,8 +456,40 @@ impl Gateway {
         }
         let output_secoc_config = config.can.output_secoc.clone();
         if let Some(c) = &output_secoc_config {
-            output_secoc::output_layouts(outputs.database(), c)
+            let layouts = output_secoc::output_layouts(outputs.database(), c)
                 .map_err(GatewayError::OutputSecOc)?;
+            // A classic message's cryptographic PDU must not share its
+            // identifier with an input, the sync message or UDS.
+            let uds = config
+                .diagnostics
+                .as_ref()
+                .filter(|d| !d.extended_ids)
+                .map_or(Vec::new(), |d| {
+                    vec![
+                        ("diagnostics.physical_request_id", d.physical_request_id),
+                        ("diagnostics.physical_response_id", d.physical_response_id),
+                        ("diagnostics.functional_request_id", d.functional_request_id),
+                    ]
+                });
+            let ids = inputs.ids();
+            for (l, crypto) in layouts.iter().filter_map(|l| Some((l, l.crypto_id?))) {
+                let taken = if ids.contains(&(crypto, false)) {
+                    Some("an input message's".to_owned())
+                } else if sync.as_ref().is_some_and(|s| s.id() == crypto) {
+                    Some("can.secoc_sync.id".to_owned())
+                } else {
+                    uds.iter()
+                        .find(|(_, id)| *id == crypto)
+                        .map(|(key, _)| (*key).to_owned())
+                };
+                if let Some(what) = taken {
+                    return Err(GatewayError::OutputSecOc(format!(
+                        "the cryptographic PDU of {:#x} on {crypto:#x} (crypto_id_offset) \
+                         is {what}",
+                        l.id
+                    )));
+                }
+            }
         }
         Ok(Self {
             inputs,

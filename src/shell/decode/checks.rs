@@ -11,18 +11,28 @@ use crate::estimator::input::{InputRole, PerInput};
 use crate::frame::{CanFrame, FrameKind};
 use crate::gateway::SecOcKeys;
 use crate::gateway::mapping::InputMap;
+use crate::gateway::output_secoc::OutputLayout;
 use inertiad_can::codec::Database;
 use inertiad_can::e2e::secoc::{FreshnessState, SecOc, VerifyError};
 use inertiad_can::e2e::{CheckStatus, CounterState, Profile};
 use std::io::Write as _;
+
+/// One secured broadcast's receiver.
+struct Output {
+    layout: OutputLayout,
+    receiver: Option<(SecOc, FreshnessState)>,
+    held: Option<Vec<u8>>,
+}
 
 /// The receivers of the configured inputs, and what they counted.
 pub struct Checks {
     map: InputMap,
     counters: PerInput<CounterState>,
     secoc: PerInput<Option<(SecOc, FreshnessState)>>,
-    /// The secured broadcasts' receivers by identifier (`None`: no key).
-    outputs: Vec<(u32, Option<(SecOc, FreshnessState)>)>,
+    /// The secured broadcasts' receivers by identifier (`None`: no key),
+    /// and a classic message's last authentic bytes awaiting its
+    /// cryptographic PDU.
+    outputs: Vec<Output>,
     /// Secured frames seen.
     pub secured: u64,
     /// Secured frames that failed verification.
@@ -46,13 +56,17 @@ impl Checks {
         if let Some(c) = &config.can.output_secoc {
             let layouts = crate::gateway::output_secoc::output_layouts(output_db, c)
                 .map_err(|e| format!("can.output_secoc: {e}"))?;
-            for (id, layout) in layouts {
+            for layout in layouts {
                 let receiver = keys.and_then(|k| {
-                    let secoc = SecOc::new(layout, k.get(&c.key)?).ok()?;
+                    let secoc = SecOc::new(layout.config, k.get(&c.key)?).ok()?;
                     let first = crate::config::SecOcOutputConfig::freshness(k.trip, 0);
                     Some((secoc, FreshnessState::expecting(first)))
                 });
-                outputs.push((id, receiver));
+                outputs.push(Output {
+                    layout,
+                    receiver,
+                    held: None,
+                });
             }
         }
         let map = InputMap::new(config, db).map_err(|e| e.to_string())?;
@@ -88,19 +102,56 @@ impl Checks {
         let Some(frame) = CanFrame::new(id, extended, data, kind) else {
             return;
         };
+        if !extended
+            && let Some(o) = self
+                .outputs
+                .iter_mut()
+                .find(|o| o.layout.crypto_id.is_some() && o.layout.id == id)
+        {
+            // A classic broadcast: verified with its cryptographic PDU.
+            o.held = Some(data.to_vec());
+            return;
+        }
+        let crypto = (!extended)
+            .then(|| {
+                self.outputs
+                    .iter_mut()
+                    .find(|o| o.layout.crypto_id == Some(id))
+            })
+            .flatten();
+        let mut pdu = None;
+        let mut bad_pdu = false;
+        if let Some(o) = crypto {
+            match o.held.take().map(|a| o.layout.secured_pdu(&a, data)) {
+                Some(Ok(p)) => pdu = Some(p),
+                _ => bad_pdu = true,
+            }
+        }
         let output = (!extended)
-            .then(|| self.outputs.iter_mut().find(|(i, _)| *i == id))
+            .then(|| {
+                self.outputs
+                    .iter_mut()
+                    .find(|o| o.layout.id == id || o.layout.crypto_id == Some(id))
+            })
             .flatten();
         let (receiver, is_output) = match (output, self.map.secured(&frame)) {
-            (Some((_, r)), _) => (r.as_mut(), true),
+            (Some(o), _) => (o.receiver.as_mut(), true),
             (None, Some((role, _))) => (self.secoc[role].as_mut(), false),
             (None, None) => (None, false),
         };
         if is_output || self.map.secured(&frame).is_some() {
             self.secured += 1;
             let has_key = receiver.is_some();
+            if has_key && bad_pdu {
+                // No authentic frame before it, or another's link byte.
+                self.failed += 1;
+                out.extend_from_slice(b",\"secoc\":{\"verified\":false,\"error\":\"unpaired\"}");
+                return;
+            }
             let verdict = match receiver {
-                Some((s, state)) => s.verify(data, state).map(|v| v.freshness),
+                Some((s, state)) => s
+                    .verify(pdu.as_deref().unwrap_or(data), state)
+                    .map(|v| v.freshness),
                 None => Err(VerifyError::MacMismatch),
             };
             match verdict {

@@ -72,6 +72,10 @@ struct Track {
     secoc_ok: u64,
     /// Frames that failed SecOC (their values are not taken).
     secoc_failed: u64,
+    /// A classic message's layout: its cryptographic PDU follows it.
+    crypto: Option<crate::gateway::output_secoc::OutputLayout>,
+    /// The last authentic frame's bytes, awaiting its cryptographic PDU.
+    held: Option<Vec<u8>>,
 }
 
 /// The state of the broadcasts as far as seen.
@@ -130,6 +134,8 @@ impl Tracker {
                     secoc: None,
                     secoc_ok: 0,
                     secoc_failed: 0,
+                    crypto: None,
+                    held: None,
                 }
             })
             .collect();
@@ -226,9 +232,10 @@ impl Tracker {
         let first = crate::config::SecOcOutputConfig::freshness(trip, 0);
         for t in &mut self.tracks {
             let id = self.db.messages()[t.message].id();
-            if let Some((_, layout)) = layouts.iter().find(|(i, _)| *i == id) {
-                let s = SecOc::new(*layout, key).map_err(|e| e.to_string())?;
+            if let Some(l) = layouts.iter().find(|l| l.id == id) {
+                let s = SecOc::new(l.config, key).map_err(|e| e.to_string())?;
                 t.secoc = Some((s, FreshnessState::expecting(first)));
+                t.crypto = l.crypto_id.map(|_| *l);
             }
         }
         Ok(())
@@ -241,6 +248,28 @@ impl Tracker {
         if matches!(frame.kind, FrameKind::Remote | FrameKind::Error) {
             self.other_frames += 1;
             return FrameResult::Other;
+        }
+        if !frame.extended
+            && let Some(t) = self
+                .tracks
+                .iter_mut()
+                .find(|t| t.crypto.is_some_and(|l| l.crypto_id == Some(frame.id)))
+        {
+            // A classic message's cryptographic PDU: verifies the authentic
+            // frame before it (its values were taken when it came).
+            let (Some(l), Some((s, state))) = (t.crypto, t.secoc.as_mut()) else {
+                return FrameResult::Other;
+            };
+            let ok = t.held.take().is_some_and(|authentic| {
+                l.secured_pdu(&authentic, frame.data())
+                    .is_ok_and(|pdu| s.verify(&pdu, state).is_ok())
+            });
+            if ok {
+                t.secoc_ok += 1;
+                return FrameResult::Decoded;
+            }
+            t.secoc_failed += 1;
+            return FrameResult::Bad;
         }
         let Some(k) = self.track_of(frame) else {
             self.other_frames += 1;
@@ -266,7 +295,9 @@ impl Tracker {
         {
             track.recent.pop_front();
         }
-        if let Some((s, state)) = track.secoc.as_mut() {
+        if track.crypto.is_some() {
+            track.held = Some(frame.data().to_vec());
+        } else if let Some((s, state)) = track.secoc.as_mut() {
             if s.verify(frame.data(), state).is_err() {
                 track.secoc_failed += 1;
                 return FrameResult::Bad;
