@@ -198,7 +198,8 @@ fn decode_and_monitor_verify_the_signed_broadcasts_and_refuse_a_tampered_and_a_r
 }
 
 #[test]
-fn every_classic_broadcast_and_its_cryptographic_pdu_verify_under_an_independent_aes_cmac() {
+fn every_classic_broadcast_and_its_cryptographic_pdu_verify_under_an_independent_aes_cmac_decode_and_monitor()
+ {
     let dir = temp_dir("output-secoc-classic-cmac");
     let (config, key, out) = signed_replay_with(&dir, 1, "inertiad.dbc");
     // docs/e2e.md's classic layout: each 8-byte VIPE frame unchanged, then
@@ -248,6 +249,31 @@ print(pairs, mismatches)
     std::fs::write(&tampered, lines.join("\n") + "\n").unwrap();
     let (verified, failed) = decode_verdicts_with(&config, &key, &tampered, "inertiad.dbc");
     assert_eq!((verified, failed), (13, vec!["1713 \"mac\"".to_owned()]));
+    // `monitor --secoc-key` counts each pair in its message: 2 updates,
+    // the tampered VIPE_Cog refused; the whole replay verified.
+    let secoc_of = |log: &Path| {
+        let o = run(&[
+            "monitor",
+            "--config",
+            config.to_str().unwrap(),
+            "--json",
+            "--secoc-key",
+            key.to_str().unwrap(),
+            log.to_str().unwrap(),
+        ]);
+        ok(&o, "monitor");
+        let text = String::from_utf8(o.stdout).unwrap();
+        let last: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+        ["VIPE_Mass", "VIPE_Cog", "VIPE_SeatSigma"].map(|m| {
+            let s = &last["messages"][m]["secoc"];
+            (
+                s["verified"].as_u64().unwrap(),
+                s["failed"].as_u64().unwrap(),
+            )
+        })
+    };
+    assert_eq!(secoc_of(&tampered), [(2, 0), (1, 1), (2, 0)]);
+    assert_eq!(secoc_of(&out), [(2000, 0); 3]);
 }
 
 #[test]

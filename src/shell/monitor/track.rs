@@ -351,7 +351,8 @@ impl Tracker {
     /// it and [`Tracker::start_cycle`]).
     #[must_use]
     pub fn cycle_complete(&self) -> bool {
-        self.pending.iter().all(|&p| p)
+        // A classic message's cryptographic PDU, which follows it, too.
+        self.pending.iter().all(|&p| p) && self.tracks.iter().all(|t| t.held.is_none())
     }
 
     /// Whether any message came since the last cycle was emitted.
