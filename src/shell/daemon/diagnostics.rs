@@ -775,6 +775,8 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
     /// last one wins).
     fn rebuild(&mut self, then: Then, offset_m: Option<[f64; 4]>) {
         let mut loaded = self.loaded.clone();
+        let writes = std::sync::Arc::clone(&self.overlay_writes);
+        let ticket = offset_m.map(|_| writes.ask());
         let (tx, rx) = tokio::sync::oneshot::channel();
         let spawned = std::thread::Builder::new()
             .name("inertiad-rebuild".into())
@@ -788,10 +790,16 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
                             .modified(|c| c.can.suspension.offset_m = offset_m)
                             .map_err(|e| ShellError::Config(e.to_string()))?;
                         let dir = Path::new(&loaded.config.daemon.state_directory);
-                        let path = write_offsets(dir, offset_m).map_err(|e| {
-                            ShellError::Internal(format!("cannot write the sensor offsets: {e}"))
-                        })?;
-                        info!(target: LOG_TARGET, path = %path.display(), ?offset_m, "diagnostics: sensor offsets written");
+                        // Two writes asked for in quick succession run on two
+                        // threads: the older one must not land last.
+                        let written = writes
+                            .write_if_latest(ticket.unwrap_or(0), || write_offsets(dir, offset_m))
+                            .map_err(|e| {
+                                ShellError::Internal(format!("cannot write the sensor offsets: {e}"))
+                            })?;
+                        if let Some(path) = written {
+                            info!(target: LOG_TARGET, path = %path.display(), ?offset_m, "diagnostics: sensor offsets written");
+                        }
                     }
                     let gateway = loaded.gateway()?;
                     Ok((loaded.config, gateway))
@@ -874,6 +882,43 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
     }
 }
 
+/// The overlay's writes in the order the tester asked for them: each
+/// rebuild writes on a thread of its own, and a later request's thread may
+/// run before an earlier one's, so each takes a ticket on the loop and
+/// writes only while its ticket is the latest, under a lock that orders the
+/// check and the write against the other threads'.
+#[derive(Debug, Default)]
+pub struct OverlayWrites {
+    latest: std::sync::atomic::AtomicU64,
+    lock: std::sync::Mutex<()>,
+}
+
+impl OverlayWrites {
+    /// A ticket for a new write, newer than every earlier one.
+    fn ask(&self) -> u64 {
+        self.latest
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst)
+            + 1
+    }
+
+    /// Run `write` if `ticket` is still the latest; `None` when a newer
+    /// request superseded it (its thread writes the newer offsets).
+    fn write_if_latest<T>(
+        &self,
+        ticket: u64,
+        write: impl FnOnce() -> io::Result<T>,
+    ) -> io::Result<Option<T>> {
+        let _held = self
+            .lock
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if self.latest.load(std::sync::atomic::Ordering::SeqCst) != ticket {
+            return Ok(None);
+        }
+        write().map(Some)
+    }
+}
+
 /// A rebuild's result: the configuration it was built for and the gateway.
 pub(super) type Built = Result<(Config, Gateway), ShellError>;
 
@@ -906,6 +951,32 @@ pub(super) async fn rebuild_done(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_older_overlay_write_that_runs_last_does_not_land() {
+        let writes = OverlayWrites::default();
+        let (older, newer) = (writes.ask(), writes.ask());
+        let mut landed = Vec::new();
+        // The newer thread first, then the older one.
+        for ticket in [newer, older] {
+            let w = writes.write_if_latest(ticket, || {
+                landed.push(ticket);
+                Ok(())
+            });
+            assert!(w.is_ok());
+        }
+        assert_eq!(landed, [newer]);
+        // Each written before the next is asked for: both land, in order.
+        let mut landed = Vec::new();
+        for _ in 0..2 {
+            let ticket = writes.ask();
+            let _ = writes.write_if_latest(ticket, || {
+                landed.push(ticket);
+                Ok(())
+            });
+        }
+        assert_eq!(landed, [newer + 1, newer + 2]);
+    }
 
     #[test]
     fn the_key_is_the_rfc_4493_cmac_of_the_seed_cut_to_its_length() {

@@ -291,6 +291,9 @@ struct Daemon<B, C, N> {
     published: u64,
     /// A new estimator being built for the UDS server's actions.
     rebuilding: Option<diagnostics::Rebuild>,
+    /// The sensor-offset overlay's writes, in the order they were asked
+    /// for ([`diagnostics::OverlayWrites`]).
+    overlay_writes: std::sync::Arc<diagnostics::OverlayWrites>,
 }
 
 /// The next diagnostic request; pending for ever without a server.
@@ -347,6 +350,7 @@ impl<B: CanBus, C: Clock, N: Notifier> Daemon<B, C, N> {
             diag: None,
             published: 0,
             rebuilding: None,
+            overlay_writes: std::sync::Arc::default(),
         }
     }
 
