@@ -191,21 +191,33 @@ pub struct TripFile {
 /// A file that cannot be read or parsed, with its path and why.
 pub fn load_trip(dir: &Path) -> Result<u16, String> {
     let path = dir.join(TRIP_FILE);
-    let bytes = match load::read_regular(&path, MAX_STATE_BYTES) {
+    let Some(file) = read_counter_file::<TripFile>(&path, |f| f.format)? else {
+        return Ok(0);
+    };
+    Ok(file.trip_counter)
+}
+
+/// A SecOC counter file of this version's format, `None` when it is
+/// missing: the one reading `load_trip` and `load_sync` share.
+fn read_counter_file<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    format: impl Fn(&T) -> u32,
+) -> Result<Option<T>, String> {
+    let bytes = match load::read_regular(path, MAX_STATE_BYTES) {
         Ok(b) => b,
-        Err(e) if e.is_missing() => return Ok(0),
+        Err(e) if e.is_missing() => return Ok(None),
         Err(e) => return Err(format!("{}: {e}", path.display())),
     };
-    let file: TripFile = serde_json::from_slice(&bytes)
+    let file: T = serde_json::from_slice(&bytes)
         .map_err(|e| format!("{}:{}:{}: {e}", path.display(), e.line(), e.column()))?;
-    if file.format != FORMAT {
+    if format(&file) != FORMAT {
         return Err(format!(
             "{}: format {} (this version reads {FORMAT})",
             path.display(),
-            file.format
+            format(&file)
         ));
     }
-    Ok(file.trip_counter)
+    Ok(Some(file))
 }
 
 /// File name of the counters last learnt from Toyota's SecOC
@@ -233,20 +245,9 @@ pub struct SyncFile {
 /// A file that cannot be read or parsed, with its path and why.
 pub fn load_sync(dir: &Path) -> Result<Option<SyncCounters>, String> {
     let path = dir.join(SYNC_FILE);
-    let bytes = match load::read_regular(&path, MAX_STATE_BYTES) {
-        Ok(b) => b,
-        Err(e) if e.is_missing() => return Ok(None),
-        Err(e) => return Err(format!("{}: {e}", path.display())),
+    let Some(file) = read_counter_file::<SyncFile>(&path, |f| f.format)? else {
+        return Ok(None);
     };
-    let file: SyncFile = serde_json::from_slice(&bytes)
-        .map_err(|e| format!("{}:{}:{}: {e}", path.display(), e.line(), e.column()))?;
-    if file.format != FORMAT {
-        return Err(format!(
-            "{}: format {} (this version reads {FORMAT})",
-            path.display(),
-            file.format
-        ));
-    }
     Ok(Some(SyncCounters {
         trip: file.trip_counter,
         reset: file.reset_counter,
