@@ -146,6 +146,30 @@ fn decode_verdicts_with(config: &Path, key: &Path, log: &Path, dbc: &str) -> (us
     (verified, failed)
 }
 
+/// `monitor --json --secoc-key` of `log`: each of `messages`' (verified,
+/// failed) SecOC counts in its last line.
+fn monitor_secoc(config: &Path, key: &Path, log: &Path, messages: [&str; 3]) -> [(u64, u64); 3] {
+    let o = run(&[
+        "monitor",
+        "--config",
+        config.to_str().unwrap(),
+        "--json",
+        "--secoc-key",
+        key.to_str().unwrap(),
+        log.to_str().unwrap(),
+    ]);
+    ok(&o, "monitor");
+    let text = String::from_utf8(o.stdout).unwrap();
+    let last: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    messages.map(|m| {
+        let s = &last["messages"][m]["secoc"];
+        (
+            s["verified"].as_u64().unwrap(),
+            s["failed"].as_u64().unwrap(),
+        )
+    })
+}
+
 #[test]
 fn decode_and_monitor_verify_the_signed_broadcasts_and_refuse_a_tampered_and_a_replayed_frame() {
     let dir = temp_dir("output-secoc-decode");
@@ -173,25 +197,12 @@ fn decode_and_monitor_verify_the_signed_broadcasts_and_refuse_a_tampered_and_a_r
     // `monitor --secoc-key` counts the same per message: 4 updates, the
     // tampered VIPE_Occupancy and the replayed VIPE_Mass refused.
     let secoc_of = |log: &Path| {
-        let o = run(&[
-            "monitor",
-            "--config",
-            config.to_str().unwrap(),
-            "--json",
-            "--secoc-key",
-            key.to_str().unwrap(),
-            log.to_str().unwrap(),
-        ]);
-        ok(&o, "monitor");
-        let text = String::from_utf8(o.stdout).unwrap();
-        let last: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
-        ["VIPE_Mass", "VIPE_Occupancy", "VIPE_Cog"].map(|m| {
-            let s = &last["messages"][m]["secoc"];
-            (
-                s["verified"].as_u64().unwrap(),
-                s["failed"].as_u64().unwrap(),
-            )
-        })
+        monitor_secoc(
+            &config,
+            &key,
+            log,
+            ["VIPE_Mass", "VIPE_Occupancy", "VIPE_Cog"],
+        )
     };
     assert_eq!(secoc_of(&tampered), [(4, 1), (3, 1), (4, 0)]);
     assert_eq!(secoc_of(&out), [(2000, 0); 3]);
@@ -252,25 +263,12 @@ print(pairs, mismatches)
     // `monitor --secoc-key` counts each pair in its message: 2 updates,
     // the tampered VIPE_Cog refused; the whole replay verified.
     let secoc_of = |log: &Path| {
-        let o = run(&[
-            "monitor",
-            "--config",
-            config.to_str().unwrap(),
-            "--json",
-            "--secoc-key",
-            key.to_str().unwrap(),
-            log.to_str().unwrap(),
-        ]);
-        ok(&o, "monitor");
-        let text = String::from_utf8(o.stdout).unwrap();
-        let last: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
-        ["VIPE_Mass", "VIPE_Cog", "VIPE_SeatSigma"].map(|m| {
-            let s = &last["messages"][m]["secoc"];
-            (
-                s["verified"].as_u64().unwrap(),
-                s["failed"].as_u64().unwrap(),
-            )
-        })
+        monitor_secoc(
+            &config,
+            &key,
+            log,
+            ["VIPE_Mass", "VIPE_Cog", "VIPE_SeatSigma"],
+        )
     };
     assert_eq!(secoc_of(&tampered), [(2, 0), (1, 1), (2, 0)]);
     assert_eq!(secoc_of(&out), [(2000, 0); 3]);
